@@ -1,1 +1,35 @@
-fn main() {}
+use clap::{Parser, Subcommand};
+use gsl::commands::{bench, partition};
+use std::process::ExitCode;
+
+/// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
+#[derive(Debug, Parser)]
+#[command(name = "gsl", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Split variations into k groups by their features (random, k-means or balanced).
+    Partition(partition::PartitionArgs),
+    /// Measure the speed of our hot paths.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Partition(args) => partition::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the whole context chain, outermost first.
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,270 @@
+//! Feature matrices on disk: `.npy` (f32 or f64, shape [n, d], C order) and `.csv`.
+//!
+//! CSV: an optional header row (detected as a first row with a non-numeric cell); when the
+//! header's first column is `id`, that column holds string ids. NPY: ids come from a sidecar
+//! `<stem>.ids.csv` (header `id`, one row per feature row) when it exists, as `gsl features`
+//! writes it; otherwise, for both formats, ids are the row numbers 0..n.
+
+use gsl_partition::Points;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum FeatureFileError {
+    #[error("{path}: cannot read: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{path}: unsupported extension (expected .npy or .csv)")]
+    Extension { path: PathBuf },
+    #[error("{path}: no feature rows")]
+    Empty { path: PathBuf },
+    #[error("{path}: no feature columns")]
+    NoColumns { path: PathBuf },
+    #[error("{path}: line {line} has {got} fields, expected {expected} like line {first_line}")]
+    Ragged { path: PathBuf, line: u64, got: usize, expected: usize, first_line: u64 },
+    #[error("{path}: line {line}, column {column}: '{value}' is not a number")]
+    NotNumber { path: PathBuf, line: u64, column: String, value: String },
+    #[error("{path}: {place}: value {value} is not finite")]
+    NonFinite { path: PathBuf, place: String, value: String },
+    #[error("{path}: line {line}: empty id")]
+    EmptyId { path: PathBuf, line: u64 },
+    #[error("{path}: duplicate id '{id}' on lines {first} and {second}")]
+    DuplicateId { path: PathBuf, id: String, first: u64, second: u64 },
+    #[error("{path}: malformed CSV: {message}")]
+    Csv { path: PathBuf, message: String },
+    #[error("{path}: {message}")]
+    Npy { path: PathBuf, message: String },
+    #[error("{path}: has {got} ids but the features have {expected} rows")]
+    IdCount { path: PathBuf, got: usize, expected: usize },
+}
+
+/// Feature rows with their variation ids.
+#[derive(Debug, Clone)]
+pub struct FeatureTable {
+    pub ids: Vec<String>,
+    pub points: Points,
+}
+
+pub fn load(path: &Path) -> Result<FeatureTable, FeatureFileError> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("npy") => load_npy(path),
+        Some("csv") => load_csv(path),
+        _ => Err(FeatureFileError::Extension { path: path.to_owned() }),
+    }
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FeatureFileError + '_ {
+    move |error| FeatureFileError::Io { path: path.to_owned(), error }
+}
+
+/// The sidecar id file of a `.npy` feature file: `feats.npy` → `feats.ids.csv`.
+pub fn ids_sidecar(npy: &Path) -> PathBuf {
+    npy.with_extension("ids.csv")
+}
+
+fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
+    let npy_err = |message: String| FeatureFileError::Npy { path: path.to_owned(), message };
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| npy_err(format!("not a valid .npy file: {e}")))?;
+    let shape = npy.shape().to_vec();
+    if shape.len() != 2 {
+        return Err(npy_err(format!("shape {shape:?}: expected a 2-D array [n, d]")));
+    }
+    if npy.order() != npyz::Order::C {
+        return Err(npy_err("Fortran-order array: save it in C order (numpy.ascontiguousarray)".into()));
+    }
+    let (n, d) = (shape[0] as usize, shape[1] as usize);
+    let dtype = match npy.dtype() {
+        npyz::DType::Plain(t) => t.to_string(),
+        other => return Err(npy_err(format!("dtype {other:?}: expected float32 or float64"))),
+    };
+    let data: Vec<f64> = match dtype.trim_start_matches(['<', '>', '|', '=']) {
+        "f8" => npy.into_vec::<f64>().map_err(|e| npy_err(format!("cannot read data: {e}")))?,
+        "f4" => npy
+            .into_vec::<f32>()
+            .map_err(|e| npy_err(format!("cannot read data: {e}")))?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        _ => return Err(npy_err(format!("dtype {dtype}: expected float32 (<f4) or float64 (<f8)"))),
+    };
+    if n == 0 {
+        return Err(FeatureFileError::Empty { path: path.to_owned() });
+    }
+    if d == 0 {
+        return Err(FeatureFileError::NoColumns { path: path.to_owned() });
+    }
+    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+        return Err(FeatureFileError::NonFinite {
+            path: path.to_owned(),
+            place: format!("element [{}, {}]", i / d, i % d),
+            value: data[i].to_string(),
+        });
+    }
+    let sidecar = ids_sidecar(path);
+    let ids = if sidecar.exists() {
+        let ids = load_ids(&sidecar)?;
+        if ids.len() != n {
+            return Err(FeatureFileError::IdCount { path: sidecar, got: ids.len(), expected: n });
+        }
+        ids
+    } else {
+        (0..n).map(|i| i.to_string()).collect()
+    };
+    let points = Points::new(n, d, data).map_err(|e| npy_err(e.to_string()))?;
+    Ok(FeatureTable { ids, points })
+}
+
+fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>, FeatureFileError> {
+    let file = std::fs::File::open(path).map_err(io_err(path))?;
+    Ok(csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(file))
+}
+
+fn records(path: &Path) -> Result<Vec<(u64, csv::StringRecord)>, FeatureFileError> {
+    let mut out = Vec::new();
+    for rec in csv_reader(path)?.records() {
+        let rec = rec.map_err(|e| match e.kind() {
+            csv::ErrorKind::Io(_) => {
+                FeatureFileError::Io { path: path.to_owned(), error: std::io::Error::other(e.to_string()) }
+            }
+            _ => FeatureFileError::Csv { path: path.to_owned(), message: e.to_string() },
+        })?;
+        if rec.iter().all(str::is_empty) {
+            continue; // blank line
+        }
+        let line = rec.position().map_or(0, |p| p.line());
+        out.push((line, rec));
+    }
+    Ok(out)
+}
+
+fn check_unique(path: &Path, ids: &[(u64, String)]) -> Result<(), FeatureFileError> {
+    let mut seen: HashMap<&str, u64> = HashMap::new();
+    for (line, id) in ids {
+        if id.is_empty() {
+            return Err(FeatureFileError::EmptyId { path: path.to_owned(), line: *line });
+        }
+        if let Some(first) = seen.insert(id, *line) {
+            return Err(FeatureFileError::DuplicateId {
+                path: path.to_owned(),
+                id: id.clone(),
+                first,
+                second: *line,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn load_ids(path: &Path) -> Result<Vec<String>, FeatureFileError> {
+    let mut recs = records(path)?;
+    if recs.first().is_some_and(|(_, r)| r.get(0) == Some("id")) {
+        recs.remove(0);
+    }
+    let ids: Vec<(u64, String)> =
+        recs.into_iter().map(|(line, r)| (line, r.get(0).unwrap_or("").to_string())).collect();
+    check_unique(path, &ids)?;
+    Ok(ids.into_iter().map(|(_, id)| id).collect())
+}
+
+fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
+    let mut recs = records(path)?;
+    let header = match recs.first() {
+        Some((_, r)) if r.iter().any(|f| f.parse::<f64>().is_err()) => Some(recs.remove(0).1),
+        _ => None,
+    };
+    let has_ids = header.as_ref().is_some_and(|h| h.get(0).is_some_and(|f| f.eq_ignore_ascii_case("id")));
+    let Some((first_line, first)) = recs.first() else {
+        return Err(FeatureFileError::Empty { path: path.to_owned() });
+    };
+    let (first_line, width) = (*first_line, first.len());
+    if let Some(h) = &header {
+        if h.len() != width {
+            return Err(FeatureFileError::Ragged {
+                path: path.to_owned(),
+                line: first_line,
+                got: width,
+                expected: h.len(),
+                first_line: h.position().map_or(1, |p| p.line()),
+            });
+        }
+    }
+    let d = width - usize::from(has_ids);
+    if d == 0 {
+        return Err(FeatureFileError::NoColumns { path: path.to_owned() });
+    }
+    let column_name = |c: usize| match header.as_ref().and_then(|h| h.get(c)) {
+        Some(name) => format!("{} ('{name}')", c + 1),
+        None => (c + 1).to_string(),
+    };
+    let mut data = Vec::with_capacity(recs.len() * d);
+    let mut ids = Vec::with_capacity(recs.len());
+    for (row, (line, rec)) in recs.iter().enumerate() {
+        if rec.len() != width {
+            return Err(FeatureFileError::Ragged {
+                path: path.to_owned(),
+                line: *line,
+                got: rec.len(),
+                expected: width,
+                first_line,
+            });
+        }
+        let mut fields = rec.iter().enumerate();
+        if has_ids {
+            ids.push((*line, fields.next().map(|(_, f)| f.to_string()).unwrap_or_default()));
+        } else {
+            ids.push((*line, row.to_string()));
+        }
+        for (c, field) in fields {
+            let v: f64 = field.parse().map_err(|_| FeatureFileError::NotNumber {
+                path: path.to_owned(),
+                line: *line,
+                column: column_name(c),
+                value: field.to_string(),
+            })?;
+            if !v.is_finite() {
+                return Err(FeatureFileError::NonFinite {
+                    path: path.to_owned(),
+                    place: format!("line {line}, column {}", column_name(c)),
+                    value: field.to_string(),
+                });
+            }
+            data.push(v);
+        }
+    }
+    check_unique(path, &ids)?;
+    let n = ids.len();
+    let points = Points::new(n, d, data)
+        .map_err(|e| FeatureFileError::Csv { path: path.to_owned(), message: e.to_string() })?;
+    Ok(FeatureTable { ids: ids.into_iter().map(|(_, id)| id).collect(), points })
+}
+
+/// Encodes a row-major [n, d] f64 matrix as `.npy` bytes (little-endian f8, C order).
+pub fn npy_bytes(n: usize, d: usize, data: &[f64]) -> std::io::Result<Vec<u8>> {
+    assert_eq!(data.len(), n * d, "npy_bytes: data does not match shape");
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        use npyz::WriterBuilder;
+        let mut w = npyz::WriteOptions::<f64>::new()
+            .default_dtype()
+            .writer(&mut buf)
+            .shape(&[n as u64, d as u64])
+            .begin_nd()?;
+        w.extend(data.iter().copied())?;
+        w.finish()?;
+    }
+    Ok(buf.into_inner())
+}
+
+/// Encodes ids as the sidecar CSV (`id` header, one id a line).
+pub fn ids_csv_bytes(ids: &[String]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["id"]).expect("writing to memory");
+    for id in ids {
+        w.write_record([id]).expect("writing to memory");
+    }
+    let mut out = w.into_inner().expect("writing to memory");
+    out.flush().expect("writing to memory");
+    out
+}

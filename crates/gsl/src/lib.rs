@@ -1,0 +1,8 @@
+//! gsl: Generalist–Specialist Learning with point-cloud task partitioning (GSL-PCD).
+//!
+//! This crate holds the `gsl` command and what the pipeline needs beyond the algorithm crates:
+//! feature files, crash-safe output, and (to come) run directories, config, reports.
+
+pub mod commands;
+pub mod feature_file;
+pub mod fsio;
