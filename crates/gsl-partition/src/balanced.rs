@@ -85,45 +85,67 @@ impl Ord for Key {
 
 /// The exact minimum of Σ‖x_i − c_label(i)‖² over all assignments with balanced sizes.
 ///
-/// Written by hand because no crate solves this transportation problem at this size: a general
-/// min-cost-flow or Hungarian solver on n × n (repeated centroids) is O(n³) and k-means-constrained
-/// takes 30 s at n = 10,000. Here we use successive shortest paths on the residual graph
-/// compressed to the k groups: points are inserted one at a time, and each insertion augments
-/// along a shortest path "new point → group a → (move a point) → group b → … → group with room".
-/// The cost of moving some point from a to b is min over points p in a of c(p,b) − c(p,a), kept
-/// in one lazy-deletion heap per ordered pair (a, b). The larger sizes are a shared pool of
-/// n mod k tokens: a group at ⌊n/k⌋ may also take the token of a group at ⌈n/k⌉ (cost 0), which
-/// must then give up a point. With no negative cycles in the residual graph (the invariant of
-/// successive shortest paths), Bellman–Ford over k nodes finds each path: O(n·k³) in all.
+/// Starts from the greedy assignment and improves it by [`improve_assignment`].
 pub fn optimal_assignment(points: &Points, centroids: &[Vec<f64>]) -> Result<Vec<usize>> {
+    improve_assignment(points, centroids, greedy_assignment(points, centroids))
+}
+
+/// Turns any balanced assignment into a minimum-cost one for these centroids.
+///
+/// Written by hand because no crate solves this transportation problem at this size: a general
+/// min-cost-flow or Hungarian solver on n × n (repeated centroids) is O(n³), and
+/// k-means-constrained takes 30 s at n = 10,000. An assignment is optimal exactly when its
+/// residual graph has no negative cycle, and here that graph compresses to the k groups:
+/// an edge a → b costs min over points p in a of c(p,b) − c(p,a) (move some point from a to b),
+/// kept in one lazy-deletion heap per ordered pair (a, b); and since the n mod k larger sizes are
+/// a shared pool, a group at ⌊n/k⌋ may take over the extra slot of a group at ⌈n/k⌉ for free
+/// (edge a → b of cost 0), after which b must give up a point. Negative cycles are found by
+/// Bellman–Ford over the k nodes and cancelled until none is left (cycle cancelling).
+/// Warm-started from the previous round's labels, balanced k-means needs only a few
+/// cancellations per round.
+pub fn improve_assignment(
+    points: &Points,
+    centroids: &[Vec<f64>],
+    mut labels: Vec<usize>,
+) -> Result<Vec<usize>> {
     let (n, k) = (points.n(), centroids.len());
     let cap = Capacities::new(n, k);
-    let cost = |p: usize, j: usize| sq_dist(points.row(p), &centroids[j]);
-    let mut labels = vec![usize::MAX; n];
+    if labels.len() != n || labels.iter().any(|&l| l >= k) {
+        return Err(PartitionError::Internal("initial labels do not match the points".into()));
+    }
     let mut sizes = vec![0usize; k];
+    labels.iter().for_each(|&l| sizes[l] += 1);
+    if (0..k).any(|j| sizes[j] < cap.floor || sizes[j] > cap.ceil()) {
+        return Err(PartitionError::Internal(format!("initial labels are not balanced: sizes {sizes:?}")));
+    }
+    if k == 1 {
+        return Ok(labels);
+    }
+    let cost = |p: usize, j: usize| sq_dist(points.row(p), &centroids[j]);
+    type Heap = BinaryHeap<Reverse<(Key, usize)>>;
     // heaps[a * k + b]: (c(p,b) - c(p,a), p) for points p that were in a when pushed.
-    let mut heaps: Vec<BinaryHeap<Reverse<(Key, usize)>>> = vec![BinaryHeap::new(); k * k];
-    let push = |heaps: &mut Vec<BinaryHeap<Reverse<(Key, usize)>>>, p: usize, a: usize| {
-        let ca = cost(p, a);
+    let mut heaps: Vec<Vec<Reverse<(Key, usize)>>> = vec![Vec::new(); k * k];
+    let costs_of = |p: usize| -> Vec<f64> { (0..k).map(|j| cost(p, j)).collect() };
+    for p in 0..n {
+        let (a, c) = (labels[p], costs_of(p));
         for b in (0..k).filter(|&b| b != a) {
-            heaps[a * k + b].push(Reverse((Key(cost(p, b) - ca), p)));
+            heaps[a * k + b].push(Reverse((Key(c[b] - c[a]), p)));
         }
-    };
+    }
+    let mut heaps: Vec<Heap> = heaps.into_iter().map(BinaryHeap::from).collect();
 
     #[derive(Clone, Copy)]
-    enum Step {
-        Source,
-        Move(usize, usize), // from group, moved point
-        Token(usize),       // from group
+    enum Edge {
+        Move(usize), // the point that moves
+        Token,
     }
     let mut weight = vec![f64::INFINITY; k * k];
     let mut mover = vec![usize::MAX; k * k];
     let mut dist = vec![0.0; k];
-    let mut pred = vec![Step::Source; k];
-
-    for i in 0..n {
-        let n_large = if cap.larger > 0 { sizes.iter().filter(|&&s| s == cap.ceil()).count() } else { 0 };
-        // Edge weights of the compressed residual graph.
+    let mut pred: Vec<Option<(usize, Edge)>> = vec![None; k];
+    // Each cancellation lowers the cost by a positive amount, so this bound is never reached in
+    // exact arithmetic; it only guards against rounding making the loop cycle.
+    for _ in 0..100 * n + 100 {
         for a in 0..k {
             for b in 0..k {
                 let e = a * k + b;
@@ -132,14 +154,13 @@ pub fn optimal_assignment(points: &Points, centroids: &[Vec<f64>]) -> Result<Vec
                 if a == b {
                     continue;
                 }
-                let heap = &mut heaps[e];
-                while let Some(Reverse((Key(w), p))) = heap.peek().copied() {
+                while let Some(Reverse((Key(w), p))) = heaps[e].peek().copied() {
                     if labels[p] == a {
                         weight[e] = w;
                         mover[e] = p;
                         break;
                     }
-                    heap.pop(); // stale: p has left a
+                    heaps[e].pop(); // stale: p has left a
                 }
                 let token = cap.larger > 0 && sizes[a] == cap.floor && sizes[b] == cap.ceil();
                 if token && weight[e] > 0.0 {
@@ -148,61 +169,66 @@ pub fn optimal_assignment(points: &Points, centroids: &[Vec<f64>]) -> Result<Vec
                 }
             }
         }
-        for j in 0..k {
-            dist[j] = cost(i, j);
-            pred[j] = Step::Source;
-        }
-        // Bellman–Ford; k-1 rounds suffice without negative cycles, stop early when settled.
+        // Bellman–Ford from a virtual source joined to every group: a relaxation in round k
+        // proves a negative cycle.
+        dist.iter_mut().for_each(|d| *d = 0.0);
+        pred.iter_mut().for_each(|p| *p = None);
+        let mut last_relaxed = None;
         for _ in 0..k {
-            let mut changed = false;
+            last_relaxed = None;
             for a in 0..k {
                 for b in 0..k {
                     let w = weight[a * k + b];
-                    // The tolerance keeps rounding from "improving" around a zero-cost cycle
-                    // (two identical points in two groups), which would loop the path.
                     let candidate = dist[a] + w;
+                    // The tolerance keeps rounding from "improving" around a zero-cost cycle
+                    // (two identical points in two groups).
                     if w.is_finite() && candidate < dist[b] - 1e-12 * (1.0 + dist[b].abs()) {
                         dist[b] = candidate;
-                        pred[b] = match mover[a * k + b] {
-                            usize::MAX => Step::Token(a),
-                            p => Step::Move(a, p),
+                        let edge = match mover[a * k + b] {
+                            usize::MAX => Edge::Token,
+                            p => Edge::Move(p),
                         };
-                        changed = true;
+                        pred[b] = Some((a, edge));
+                        last_relaxed = Some(b);
                     }
                 }
             }
-            if !changed {
+            if last_relaxed.is_none() {
+                return Ok(labels); // no negative cycle: optimal
+            }
+        }
+        // Walk back k steps to be sure to stand on the cycle, then collect it.
+        let mut on_cycle = last_relaxed.expect("relaxed in the last round");
+        for _ in 0..k {
+            on_cycle = pred[on_cycle].expect("relaxed nodes have a predecessor").0;
+        }
+        let mut cycle = Vec::new(); // (from, to, edge)
+        let mut at = on_cycle;
+        loop {
+            let (from, edge) = pred[at].expect("on the cycle");
+            cycle.push((from, at, edge));
+            at = from;
+            if at == on_cycle || cycle.len() > k {
                 break;
             }
         }
-        let end = (0..k)
-            .filter(|&j| cap.has_room(sizes[j], n_large))
-            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]).then(a.cmp(&b)))
-            .ok_or_else(|| PartitionError::Internal("no group has room".into()))?;
-        // Walk the path back to the source, moving points along it.
-        let (mut at, mut steps) = (end, 0);
-        loop {
-            steps += 1;
-            if steps > k + 1 {
-                return Err(PartitionError::Internal(
-                    "augmenting path does not reach the source (negative cycle from rounding)".into(),
-                ));
-            }
-            match pred[at] {
-                Step::Source => break,
-                Step::Move(from, p) => {
-                    labels[p] = at;
-                    sizes[from] -= 1;
-                    sizes[at] += 1;
-                    push(&mut heaps, p, at);
-                    at = from;
+        let gain: f64 = cycle.iter().map(|&(a, b, _)| weight[a * k + b]).sum();
+        if at != on_cycle || gain >= 0.0 {
+            return Err(PartitionError::Internal(
+                "Bellman-Ford reported a cycle that is not negative".into(),
+            ));
+        }
+        for &(from, to, edge) in &cycle {
+            if let Edge::Move(p) = edge {
+                labels[p] = to;
+                sizes[from] -= 1;
+                sizes[to] += 1;
+                let c = costs_of(p);
+                for b in (0..k).filter(|&b| b != to) {
+                    heaps[to * k + b].push(Reverse((Key(c[b] - c[to]), p)));
                 }
-                Step::Token(from) => at = from,
             }
         }
-        labels[i] = at;
-        sizes[at] += 1;
-        push(&mut heaps, i, at);
     }
-    Ok(labels)
+    Err(PartitionError::Internal("cycle cancelling did not converge".into()))
 }

@@ -15,6 +15,19 @@ pub struct KMeansFit {
 }
 
 pub const MAX_ITER: usize = 300;
+/// Convergence tolerance, as scikit-learn: stop when the centroids' total squared shift is at
+/// most TOL times the mean per-feature variance of the data.
+pub const TOL: f64 = 1e-4;
+
+fn mean_variance(points: &Points) -> f64 {
+    let (n, d) = (points.n() as f64, points.d());
+    let mut total = 0.0;
+    for j in 0..d {
+        let mean = points.rows().map(|r| r[j]).sum::<f64>() / n;
+        total += points.rows().map(|r| (r[j] - mean) * (r[j] - mean)).sum::<f64>() / n;
+    }
+    total / d as f64
+}
 
 /// Index of the nearest centroid (lowest index on ties) and its squared distance.
 pub fn nearest(x: &[f64], centroids: &[Vec<f64>]) -> (usize, f64) {
@@ -70,12 +83,16 @@ fn sample_weighted(weights: &[f64], total: f64, rng: &mut ChaCha8Rng) -> usize {
     weights.iter().rposition(|&w| w > 0.0).unwrap_or(0)
 }
 
-/// Lloyd iterations from the given centres until the labels stop changing (or MAX_ITER).
-/// An emptied cluster takes the point farthest from its own centroid, as scikit-learn does.
+/// Lloyd iterations from the given centres until the labels stop changing, the centroids move
+/// less than the tolerance, or MAX_ITER; the labels returned are always those of the nearest
+/// returned centroid. An emptied cluster takes the point farthest from its own centroid, as
+/// scikit-learn does.
 pub fn lloyd(points: &Points, mut centroids: Vec<Vec<f64>>) -> KMeansFit {
     let (n, d, k) = (points.n(), points.d(), centroids.len());
+    let tol = TOL * mean_variance(points);
     let mut labels = vec![usize::MAX; n];
     let mut iterations = 0;
+    let mut settled = false;
     loop {
         let mut changed = false;
         let mut dists = vec![0.0; n];
@@ -87,7 +104,7 @@ pub fn lloyd(points: &Points, mut centroids: Vec<Vec<f64>>) -> KMeansFit {
                 changed = true;
             }
         }
-        if !changed || iterations >= MAX_ITER {
+        if !changed || settled || iterations >= MAX_ITER {
             let inertia = dists.iter().sum();
             return KMeansFit { centroids, labels, inertia, iterations };
         }
@@ -109,8 +126,11 @@ pub fn lloyd(points: &Points, mut centroids: Vec<Vec<f64>>) -> KMeansFit {
                 dists[far] = 0.0;
             }
         }
-        centroids = means(points, &labels, k);
-        debug_assert!(centroids.iter().all(|c| c.len() == d));
+        let next = means(points, &labels, k);
+        debug_assert!(next.iter().all(|c| c.len() == d));
+        let shift: f64 = next.iter().zip(&centroids).map(|(a, b)| sq_dist(a, b)).sum();
+        settled = shift <= tol;
+        centroids = next;
     }
 }
 
@@ -133,14 +153,16 @@ pub fn means(points: &Points, labels: &[usize], k: usize) -> Vec<Vec<f64>> {
 
 /// Best of `n_init` seeded restarts by inertia. Restart `r` draws from ChaCha8 stream `r` of the
 /// seed, so results do not depend on thread count or on how many restarts ran before.
+///
+/// Restarts run in parallel (rayon); the winner is chosen in restart order, so the result is
+/// the same on any number of threads.
 pub fn kmeans(points: &Points, k: usize, seed: u64, n_init: usize) -> KMeansFit {
-    let mut best: Option<KMeansFit> = None;
-    for r in 0..n_init {
-        let mut rng = crate::seeded_rng(seed, r as u64);
-        let fit = lloyd(points, kmeans_plus_plus(points, k, &mut rng));
-        if best.as_ref().is_none_or(|b| fit.inertia < b.inertia) {
-            best = Some(fit);
-        }
-    }
-    best.expect("n_init >= 1 is checked by the caller")
+    use rayon::prelude::*;
+    let fits: Vec<KMeansFit> = (0..n_init)
+        .into_par_iter()
+        .map(|r| lloyd(points, kmeans_plus_plus(points, k, &mut crate::seeded_rng(seed, r as u64))))
+        .collect();
+    fits.into_iter()
+        .reduce(|best, fit| if fit.inertia < best.inertia { fit } else { best })
+        .expect("n_init >= 1 is checked by the caller")
 }

@@ -153,7 +153,7 @@ impl Partition {
         let mut labels = balanced::optimal_assignment(points, &centroids)?;
         for _ in 0..kmeans::MAX_ITER {
             centroids = kmeans::means(points, &labels, k);
-            let next = balanced::optimal_assignment(points, &centroids)?;
+            let next = balanced::improve_assignment(points, &centroids, labels.clone())?;
             if next == labels {
                 break;
             }
