@@ -126,8 +126,8 @@ pub fn improve_assignment(
     // heaps[a * k + b]: (c(p,b) - c(p,a), p) for points p that were in a when pushed.
     let mut heaps: Vec<Vec<Reverse<(Key, usize)>>> = vec![Vec::new(); k * k];
     let costs_of = |p: usize| -> Vec<f64> { (0..k).map(|j| cost(p, j)).collect() };
-    for p in 0..n {
-        let (a, c) = (labels[p], costs_of(p));
+    for (p, &a) in labels.iter().enumerate() {
+        let c = costs_of(p);
         for b in (0..k).filter(|&b| b != a) {
             heaps[a * k + b].push(Reverse((Key(c[b] - c[a]), p)));
         }
