@@ -1,0 +1,323 @@
+//! A rapier3d scene of one articulated object and a floating end-effector.
+//!
+//! Every revolute joint is a multibody (reduced-coordinate) joint with limits, viscous damping
+//! and dry friction on its degree of freedom, so a handle stops where the pusher leaves it.
+//! Links joined by fixed joints are merged into one rigid body. There is no gravity: handles
+//! hold their angle by friction, and the end-effector floats.
+
+use super::spec::{ArticulatedObject, Geometry, JointKind};
+use super::TriMesh;
+use rapier3d::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Collision membership: the object's links, and the end-effector.
+const OBJECT: Group = Group::GROUP_1;
+const EFFECTOR: Group = Group::GROUP_2;
+/// Density of moving parts, kg/m³ (brass-plated plastic).
+const HANDLE_DENSITY: f32 = 1_000.0;
+
+/// One rigid body of the object: the merged links, their collision shapes in the body frame.
+#[derive(Clone)]
+pub struct BodyPlan {
+    /// Links merged into this body.
+    pub links: Vec<String>,
+    /// Pose of the body frame in the object frame at rest (all joints at 0).
+    pub rest_pose: Pose,
+    pub shapes: Vec<(Pose, SharedShape)>,
+    /// Rest-pose surface mesh in the body frame (for grasp points and distances).
+    pub mesh: TriMesh,
+}
+
+/// A revolute joint of the object between two bodies.
+#[derive(Clone, Debug)]
+pub struct JointPlan {
+    pub name: String,
+    pub parent_body: usize,
+    pub child_body: usize,
+    /// Joint frame in each body's frame; the frame's x axis is the rotation axis.
+    pub frame_in_parent: Pose,
+    pub frame_in_child: Pose,
+    pub lower: f32,
+    pub upper: f32,
+    pub damping: f32,
+    pub friction: f32,
+}
+
+/// Everything that does not change between episodes: built once per object (convex
+/// decomposition of meshes is costly), shared by every environment that simulates it.
+#[derive(Clone)]
+pub struct ObjectPlan {
+    pub name: String,
+    pub bodies: Vec<BodyPlan>,
+    pub joints: Vec<JointPlan>,
+    /// Index into `joints` of each switch.
+    pub switches: Vec<usize>,
+}
+
+/// The rotation taking the x axis onto `axis` (shortest arc).
+fn x_to(axis: Vector) -> Rotation {
+    Rotation::from_rotation_arc(Vector::X, axis.normalize())
+}
+
+impl ObjectPlan {
+    pub fn new(obj: &ArticulatedObject) -> Result<ObjectPlan, String> {
+        let rest = obj.link_poses(|_| 0.0);
+        // Union-find over fixed joints: each class becomes one body, rooted at its topmost link.
+        let mut body_of: BTreeMap<String, usize> = BTreeMap::new();
+        let mut bodies: Vec<BodyPlan> = Vec::new();
+        let mut order: Vec<String> = vec![obj.root().name.clone()];
+        let mut i = 0;
+        while i < order.len() {
+            let name = order[i].clone();
+            for j in obj.joints.iter().filter(|j| j.parent == name) {
+                order.push(j.child.clone());
+            }
+            i += 1;
+        }
+        for name in &order {
+            let parent_joint = obj.joints.iter().find(|j| &j.child == name);
+            let merged_into = match parent_joint {
+                Some(j) if matches!(j.kind, JointKind::Fixed) => Some(body_of[&j.parent]),
+                _ => None,
+            };
+            let b = match merged_into {
+                Some(b) => b,
+                None => {
+                    bodies.push(BodyPlan {
+                        links: Vec::new(),
+                        rest_pose: rest[name],
+                        shapes: Vec::new(),
+                        mesh: TriMesh::default(),
+                    });
+                    bodies.len() - 1
+                }
+            };
+            body_of.insert(name.clone(), b);
+            let link_in_body = bodies[b].rest_pose.inverse() * rest[name];
+            let link = obj.link(name).expect("validated");
+            let body = &mut bodies[b];
+            body.links.push(name.clone());
+            for shape in &link.collision {
+                let pose = link_in_body * shape.origin.pose();
+                let (collider_pose, s) = match &shape.geometry {
+                    Geometry::Box { size } => {
+                        (pose, SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0))
+                    }
+                    // rapier's cylinders run along y, URDF's along z.
+                    Geometry::Cylinder { radius, length } => (
+                        pose * Pose::from_rotation(Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2)),
+                        SharedShape::cylinder(length / 2.0, *radius),
+                    ),
+                    Geometry::Sphere { radius } => (pose, SharedShape::ball(*radius)),
+                    Geometry::Mesh { filename, scale } => {
+                        let m = obj
+                            .meshes
+                            .get(filename)
+                            .ok_or_else(|| format!("mesh '{filename}' not loaded"))?;
+                        let s = Vector::from(*scale);
+                        let verts: Vec<Vector> = m.vertices.iter().map(|&v| Vector::from(v) * s).collect();
+                        (pose, SharedShape::convex_decomposition(&verts, &m.triangles))
+                    }
+                };
+                body.shapes.push((collider_pose, s));
+            }
+            for shape in &link.visual {
+                if let Some(m) = super::mesh::primitive_mesh(shape) {
+                    body.mesh.append(&m, |p| link_in_body.transform_point(p));
+                } else if let Geometry::Mesh { filename, scale } = &shape.geometry {
+                    if let Some(m) = obj.meshes.get(filename) {
+                        let (o, s) = (shape.origin.pose(), Vector::from(*scale));
+                        body.mesh.append(m, |p| link_in_body.transform_point(o.transform_point(p * s)));
+                    }
+                }
+            }
+        }
+        let mut joints = Vec::new();
+        let mut switches = Vec::new();
+        for j in &obj.joints {
+            let JointKind::Revolute { lower, upper } = j.kind else { continue };
+            let (pb, cb) = (body_of[&j.parent], body_of[&j.child]);
+            let parent_link_in_body = bodies[pb].rest_pose.inverse() * rest[&j.parent];
+            let child_link_in_body = bodies[cb].rest_pose.inverse() * rest[&j.child];
+            let r = Pose::from_rotation(x_to(Vector::from(j.axis)));
+            if obj.switches.contains(&j.name) {
+                switches.push(joints.len());
+            }
+            joints.push(JointPlan {
+                name: j.name.clone(),
+                parent_body: pb,
+                child_body: cb,
+                frame_in_parent: parent_link_in_body * j.origin.pose() * r,
+                frame_in_child: child_link_in_body * r,
+                lower,
+                upper,
+                damping: j.damping,
+                friction: j.friction,
+            });
+        }
+        Ok(ObjectPlan { name: obj.name.clone(), bodies, joints, switches })
+    }
+}
+
+/// End-effector: a floating ball driven by a force PD controller towards a target point.
+#[derive(Debug, Clone, Copy)]
+pub struct EffectorParams {
+    pub radius: f32,
+    pub mass: f32,
+    /// PD gains as accelerations: a = kp (target − p) − kd v.
+    pub kp: f32,
+    pub kd: f32,
+    pub max_force: f32,
+    pub friction: f32,
+}
+
+impl Default for EffectorParams {
+    fn default() -> Self {
+        EffectorParams { radius: 0.012, mass: 0.3, kp: 400.0, kd: 40.0, max_force: 30.0, friction: 1.0 }
+    }
+}
+
+/// A live scene.
+pub struct Scene {
+    pub world: PhysicsWorld,
+    pub plan: Arc<ObjectPlan>,
+    pub bodies: Vec<RigidBodyHandle>,
+    pub joints: Vec<MultibodyJointHandle>,
+    /// Degree-of-freedom index of each joint in its multibody.
+    pub dofs: Vec<usize>,
+    pub effector: RigidBodyHandle,
+    pub effector_params: EffectorParams,
+    pub base_pose: Pose,
+}
+
+impl Scene {
+    /// Places the object at `base_pose` with every joint at its lower limit, the effector at
+    /// `effector_at`. `dt` is the physics step.
+    pub fn new(
+        plan: Arc<ObjectPlan>,
+        base_pose: Pose,
+        effector_at: Vector,
+        effector: EffectorParams,
+        dt: f32,
+    ) -> Scene {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = dt;
+        let object_groups = InteractionGroups::new(OBJECT, EFFECTOR, InteractionTestMode::And);
+        let mut bodies = Vec::new();
+        for (i, b) in plan.bodies.iter().enumerate() {
+            let builder =
+                if i == 0 { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic().can_sleep(false) };
+            let h = world.insert_body(builder.pose(base_pose * b.rest_pose));
+            for (pose, shape) in &b.shapes {
+                world.insert_collider(
+                    ColliderBuilder::new(shape.clone())
+                        .position(*pose)
+                        .density(HANDLE_DENSITY)
+                        .friction(0.8)
+                        .collision_groups(object_groups),
+                    Some(h),
+                );
+            }
+            bodies.push(h);
+        }
+        let mut joints = Vec::new();
+        for j in &plan.joints {
+            let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(j.frame_in_parent)
+                .local_frame2(j.frame_in_child)
+                .limits(JointAxis::AngX, [j.lower, j.upper]);
+            let h = world
+                .multibody_joints
+                .insert(bodies[j.parent_body], bodies[j.child_body], joint, true)
+                .expect("object joints form a tree");
+            joints.push(h);
+        }
+        // Collapse the fixed root to zero degrees of freedom, then set each joint's state.
+        let mut dofs = Vec::new();
+        for (j, &h) in plan.joints.iter().zip(&joints) {
+            let (mb, link) = world.multibody_joints.get_mut(h).expect("just inserted");
+            mb.forward_kinematics(&world.bodies, true);
+            let dof = mb.link(link).expect("link").assembly_id();
+            mb.damping_mut()[dof] = j.damping;
+            mb.frictions_mut()[dof] = j.friction;
+            if j.lower != 0.0 {
+                let mut disp = vec![0.0; mb.ndofs()];
+                disp[dof] = j.lower;
+                mb.apply_displacements(&disp);
+            }
+            dofs.push(dof);
+        }
+        for &h in &joints {
+            let (mb, _) = world.multibody_joints.get_mut(h).expect("inserted");
+            mb.forward_kinematics(&world.bodies, true);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+        }
+        let ee = world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .translation(effector_at)
+                .lock_rotations()
+                .ccd_enabled(true)
+                .can_sleep(false),
+        );
+        world.insert_collider(
+            ColliderBuilder::ball(effector.radius)
+                .mass(effector.mass)
+                .friction(effector.friction)
+                .collision_groups(InteractionGroups::new(EFFECTOR, OBJECT, InteractionTestMode::And)),
+            Some(ee),
+        );
+        Scene { world, plan, bodies, joints, dofs, effector: ee, effector_params: effector, base_pose }
+    }
+
+    /// Angle and angular velocity of joint `j`.
+    pub fn joint_state(&self, j: usize) -> (f32, f32) {
+        let (mb, link) = self.world.multibody_joints.get(self.joints[j]).expect("joint");
+        let l = mb.link(link).expect("link");
+        let angle = l.joint().coords()[3];
+        let vel = mb.joint_velocity(l)[0];
+        (angle, vel)
+    }
+
+    /// World pose of joint `j`'s frame on the child side (x = axis).
+    pub fn joint_frame(&self, j: usize) -> Pose {
+        let plan = &self.plan.joints[j];
+        *self.world.bodies[self.bodies[plan.parent_body]].position() * plan.frame_in_parent
+    }
+
+    pub fn body_pose(&self, b: usize) -> Pose {
+        *self.world.bodies[self.bodies[b]].position()
+    }
+
+    pub fn effector_state(&self) -> (Vector, Vector) {
+        let b = &self.world.bodies[self.effector];
+        (b.translation(), b.linvel())
+    }
+
+    /// Advances one physics step with the effector's PD pulling towards `target`.
+    pub fn step(&mut self, target: Vector) {
+        let p = self.effector_params;
+        let b = &mut self.world.bodies[self.effector];
+        let (pos, vel) = (b.translation(), b.linvel());
+        let force = ((target - pos) * p.kp - vel * p.kd) * p.mass;
+        b.reset_forces(false);
+        b.add_force(force.clamp_length_max(p.max_force), true);
+        self.world.step();
+    }
+
+    /// Distance from the effector's surface to the nearest collider of body `b` (0 in contact).
+    pub fn effector_distance_to_body(&self, b: usize) -> f32 {
+        let (pos, _) = self.effector_state();
+        let body = &self.world.bodies[self.bodies[b]];
+        let d = body
+            .colliders()
+            .iter()
+            .map(|&c| {
+                let col = &self.world.colliders[c];
+                col.shape().distance_to_point(col.position(), pos, true)
+            })
+            .fold(f32::INFINITY, f32::min);
+        (d - self.effector_params.radius).max(0.0)
+    }
+}

@@ -1,0 +1,363 @@
+//! TurnFaucet: turn the target handle of a faucet past 90% of its range (after ManiSkill2's
+//! TurnFaucet-v0, with a floating end-effector instead of a Panda arm).
+
+use super::generator::{self, FaucetInfo};
+use super::sim::{EffectorParams, ObjectPlan, Scene};
+use super::spec::ArticulatedObject;
+use crate::env::{check_action, Env, EnvError, Step, StepInfo};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::math::{Pose, Rotation, Vector};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Where to push a handle: a point on it, far from the axis, in the child body's frame.
+#[derive(Debug, Clone, Copy)]
+pub struct HandleGeometry {
+    pub joint: usize,
+    pub grasp_in_child: Vector,
+    /// Distance of the grasp point from the axis.
+    pub lever_arm: f32,
+}
+
+/// One variation: an object, its simulation plan and its handles.
+#[derive(Clone)]
+pub struct Variation {
+    pub id: String,
+    /// Generator record; `None` for objects loaded from a user's folder.
+    pub info: Option<FaucetInfo>,
+    pub object: Arc<ArticulatedObject>,
+    pub plan: Arc<ObjectPlan>,
+    pub handles: Vec<HandleGeometry>,
+}
+
+impl Variation {
+    pub fn new(id: String, info: Option<FaucetInfo>, object: ArticulatedObject) -> Result<Variation, String> {
+        let plan = ObjectPlan::new(&object)?;
+        if plan.switches.is_empty() {
+            return Err(format!("{id}: no switch joint to turn"));
+        }
+        let handles = plan.switches.iter().map(|&j| handle_geometry(&plan, j)).collect();
+        Ok(Variation { id, info, object: Arc::new(object), plan: Arc::new(plan), handles })
+    }
+}
+
+fn handle_geometry(plan: &ObjectPlan, joint: usize) -> HandleGeometry {
+    let jp = &plan.joints[joint];
+    let mesh = &plan.bodies[jp.child_body].mesh;
+    let axis = jp.frame_in_child.rotation * Vector::X;
+    let anchor = jp.frame_in_child.translation;
+    let (mut best, mut best_r, mut axial_sum) = (Vector::ZERO, -1.0f32, 0.0f32);
+    for &v in &mesh.vertices {
+        let rel = Vector::from(v) - anchor;
+        let axial = rel.dot(axis);
+        axial_sum += axial;
+        let radial = rel - axis * axial;
+        if radial.length() > best_r {
+            best_r = radial.length();
+            best = radial;
+        }
+    }
+    let axial_mid = if mesh.vertices.is_empty() { 0.0 } else { axial_sum / mesh.vertices.len() as f32 };
+    HandleGeometry {
+        joint,
+        grasp_in_child: anchor + axis * axial_mid + best * 0.85,
+        lever_arm: best_r * 0.85,
+    }
+}
+
+/// The set of variations an environment can be reset to.
+#[derive(Clone)]
+pub struct FaucetSuite {
+    pub variations: Vec<Variation>,
+}
+
+impl FaucetSuite {
+    /// The procedural suite (`count` faucets from `seed`; the default is 60 from seed 0).
+    pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, String> {
+        let variations = (0..count)
+            .map(|i| {
+                let (info, obj) = generator::generate(i, count, seed);
+                Variation::new(info.id.clone(), Some(info), obj)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(FaucetSuite { variations })
+    }
+    pub fn len(&self) -> usize {
+        self.variations.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.variations.is_empty()
+    }
+    pub fn index_of(&self, id: &str) -> Option<usize> {
+        self.variations.iter().position(|v| v.id == id)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardMode {
+    /// ManiSkill's dense TurnFaucet reward divided by 10 (so success gives 1).
+    #[default]
+    Dense,
+    /// 1 on success, else 0.
+    Sparse,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskConfig {
+    pub max_steps: usize,
+    pub control_hz: f32,
+    /// Physics steps per control step.
+    pub substeps: usize,
+    pub reward: RewardMode,
+    /// Largest displacement of the effector's target per step, metres (pd_ee_delta_pos).
+    pub action_scale: f32,
+    pub xy_noise: f32,
+    pub yaw_noise: f32,
+    /// Effector start, and the half-width of its uniform noise.
+    pub effector_start: [f32; 3],
+    pub effector_noise: f32,
+    /// Fraction of the joint range the target angle lies at.
+    pub target_fraction: f32,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        TaskConfig {
+            max_steps: 200,
+            control_hz: 20.0,
+            substeps: 5,
+            reward: RewardMode::Dense,
+            action_scale: 0.1,
+            xy_noise: 0.05,
+            yaw_noise: std::f32::consts::PI / 12.0,
+            effector_start: [0.0, -0.22, 0.24],
+            effector_noise: 0.02,
+            target_fraction: 0.9,
+        }
+    }
+}
+
+/// The effector's target never leaves this box (metres, world frame).
+const WORKSPACE_LO: Vector = Vector::new(-0.4, -0.45, 0.0);
+const WORKSPACE_HI: Vector = Vector::new(0.4, 0.35, 0.5);
+
+pub const OBS_DIM: usize = 22;
+/// Names of the observation slots, in order.
+pub const OBS_NAMES: [&str; OBS_DIM] = [
+    "ee_pos_x",
+    "ee_pos_y",
+    "ee_pos_z",
+    "ee_vel_x",
+    "ee_vel_y",
+    "ee_vel_z",
+    "handle_pos_x",
+    "handle_pos_y",
+    "handle_pos_z",
+    "ee_to_handle_x",
+    "ee_to_handle_y",
+    "ee_to_handle_z",
+    "joint_axis_x",
+    "joint_axis_y",
+    "joint_axis_z",
+    "joint_anchor_x",
+    "joint_anchor_y",
+    "joint_anchor_z",
+    "joint_angle",
+    "joint_velocity",
+    "target_angle_diff",
+    "progress",
+];
+
+struct Episode {
+    scene: Scene,
+    variation: usize,
+    handle: HandleGeometry,
+    target_angle: f32,
+    lower: f32,
+    steps: usize,
+    last_angle_diff: f32,
+    object_top: f32,
+}
+
+/// The TurnFaucet environment over a suite.
+pub struct TurnFaucet {
+    suite: Arc<FaucetSuite>,
+    pub config: TaskConfig,
+    episode: Option<Episode>,
+}
+
+impl TurnFaucet {
+    pub fn new(suite: Arc<FaucetSuite>, config: TaskConfig) -> TurnFaucet {
+        TurnFaucet { suite, config, episode: None }
+    }
+
+    pub fn suite(&self) -> &Arc<FaucetSuite> {
+        &self.suite
+    }
+
+    /// Privileged view for the scripted expert: world grasp point, tangent of motion
+    /// (direction the grasp point moves as the angle increases), axis, anchor.
+    pub fn privileged(&self) -> Option<Privileged> {
+        let ep = self.episode.as_ref()?;
+        let frame = ep.scene.joint_frame(ep.handle.joint);
+        let jp = &ep.scene.plan.joints[ep.handle.joint];
+        let child = ep.scene.body_pose(jp.child_body);
+        let grasp = child.transform_point(ep.handle.grasp_in_child);
+        let axis = frame.rotation * Vector::X;
+        let anchor = frame.translation;
+        let radial = {
+            let r = grasp - anchor;
+            r - axis * r.dot(axis)
+        };
+        let (angle, _) = ep.scene.joint_state(ep.handle.joint);
+        let (ee, ee_vel) = ep.scene.effector_state();
+        Some(Privileged {
+            grasp,
+            axis,
+            anchor,
+            tangent: axis.cross(radial).normalize_or_zero(),
+            radial: radial.normalize_or_zero(),
+            lever_arm: ep.handle.lever_arm,
+            angle,
+            target_angle: ep.target_angle,
+            ee,
+            ee_vel,
+            ee_radius: ep.scene.effector_params.radius,
+            base_pose: ep.scene.base_pose,
+            outward: if (grasp - anchor).dot(axis) >= 0.0 { axis } else { -axis },
+            object_top: ep.object_top,
+        })
+    }
+
+    fn observe(&self) -> Vec<f32> {
+        let ep = self.episode.as_ref().expect("observe after reset");
+        let p = self.privileged().expect("episode");
+        let (angle, vel) = ep.scene.joint_state(ep.handle.joint);
+        let diff = ep.target_angle - angle;
+        let progress = (angle - ep.lower) / (ep.target_angle - ep.lower);
+        let mut o = Vec::with_capacity(OBS_DIM);
+        o.extend(p.ee.to_array());
+        o.extend(p.ee_vel.to_array());
+        o.extend(p.grasp.to_array());
+        o.extend((p.grasp - p.ee).to_array());
+        o.extend(p.axis.to_array());
+        o.extend(p.anchor.to_array());
+        o.extend([angle, vel, diff, progress]);
+        o
+    }
+}
+
+/// Ground truth for scripted controllers.
+#[derive(Debug, Clone, Copy)]
+pub struct Privileged {
+    pub grasp: Vector,
+    pub axis: Vector,
+    pub anchor: Vector,
+    pub tangent: Vector,
+    pub radial: Vector,
+    pub lever_arm: f32,
+    pub angle: f32,
+    pub target_angle: f32,
+    pub ee: Vector,
+    pub ee_vel: Vector,
+    pub ee_radius: f32,
+    pub base_pose: Pose,
+    /// Unit direction along the axis from the mount towards the handle (away from the body).
+    pub outward: Vector,
+    /// Highest point of the object at rest, world z.
+    pub object_top: f32,
+}
+
+impl Env for TurnFaucet {
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+    fn action_dim(&self) -> usize {
+        3
+    }
+    fn num_variations(&self) -> usize {
+        self.suite.len()
+    }
+
+    fn reset(&mut self, seed: u64, variation: usize) -> Result<Vec<f32>, EnvError> {
+        let var = self
+            .suite
+            .variations
+            .get(variation)
+            .ok_or(EnvError::UnknownVariation { variation, count: self.suite.len() })?;
+        let c = &self.config;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut noise = |h: f32| if h > 0.0 { rng.random_range(-h..h) } else { 0.0 };
+        let (x, y, yaw) = (noise(c.xy_noise), noise(c.xy_noise), noise(c.yaw_noise));
+        let ee = Vector::from(c.effector_start)
+            + Vector::new(noise(c.effector_noise), noise(c.effector_noise), noise(c.effector_noise));
+        let handle = var.handles[rng.random_range(0..var.handles.len())];
+        let base = Pose::from_parts(Vector::new(x, y, 0.0), Rotation::from_rotation_z(yaw));
+        let dt = 1.0 / c.control_hz / c.substeps as f32;
+        let scene = Scene::new(var.plan.clone(), base, ee, EffectorParams::default(), dt);
+        let jp = &var.plan.joints[handle.joint];
+        let target_angle = jp.lower + c.target_fraction * (jp.upper - jp.lower);
+        let object_top = var
+            .plan
+            .bodies
+            .iter()
+            .flat_map(|b| {
+                b.mesh.vertices.iter().map(move |&v| (base * b.rest_pose).transform_point(Vector::from(v)).z)
+            })
+            .fold(0.0f32, f32::max);
+        self.episode = Some(Episode {
+            object_top,
+            scene,
+            variation,
+            handle,
+            target_angle,
+            lower: jp.lower,
+            steps: 0,
+            last_angle_diff: target_angle - jp.lower,
+        });
+        Ok(self.observe())
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        check_action(action, 3)?;
+        let (scale, substeps, max_steps, mode) =
+            (self.config.action_scale, self.config.substeps, self.config.max_steps, self.config.reward);
+        let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
+        let a = Vector::new(action[0], action[1], action[2]).clamp(Vector::splat(-1.0), Vector::splat(1.0));
+        let (ee, _) = ep.scene.effector_state();
+        let target = (ee + a * scale).clamp(WORKSPACE_LO, WORKSPACE_HI);
+        for _ in 0..substeps {
+            ep.scene.step(target);
+        }
+        ep.steps += 1;
+        let (angle, _) = ep.scene.joint_state(ep.handle.joint);
+        let angle_diff = ep.target_angle - angle;
+        let success = angle_diff < 0.0;
+        let reward = match mode {
+            RewardMode::Sparse => f32::from(u8::from(success)),
+            RewardMode::Dense if success => 1.0,
+            RewardMode::Dense => {
+                let jp = &ep.scene.plan.joints[ep.handle.joint];
+                let d = ep.scene.effector_distance_to_body(jp.child_body);
+                let reach = 1.0 - (5.0 * d).tanh();
+                let turn1 = 3.0 * (1.0 - (2.0 * angle_diff.max(0.0)).tanh());
+                let delta = angle_diff - ep.last_angle_diff;
+                let turn2 = 5.0 * -(2.0 * delta).tanh();
+                (reach + turn1 + turn2) / 10.0
+            }
+        };
+        ep.last_angle_diff = angle_diff;
+        let truncated = !success && ep.steps >= max_steps;
+        let variation = ep.variation;
+        Ok(Step {
+            obs: self.observe(),
+            reward,
+            terminated: success,
+            truncated,
+            info: StepInfo { success, variation },
+        })
+    }
+}

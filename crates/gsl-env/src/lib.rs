@@ -1,0 +1,6 @@
+//! Environments with object variations for Generalist–Specialist Learning.
+
+pub mod env;
+pub mod faucet;
+
+pub use env::{Env, EnvError, Step, StepInfo};
