@@ -6,8 +6,10 @@ use rapier3d::math::Vector;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Phase {
-    /// Up to a safe height above the pre-contact point.
+    /// Straight up to a height above the whole object.
     #[default]
+    Rise,
+    /// Across at that height to above the pre-contact point.
     Over,
     /// Down (or across) to the pre-contact point, clear of the handle.
     Approach,
@@ -29,7 +31,7 @@ const CLEARANCE: f32 = 0.06;
 
 impl Expert {
     pub fn reset(&mut self) {
-        self.phase = Phase::Over;
+        self.phase = Phase::Rise;
     }
 
     /// The action for the current state of `env` (which must have been reset).
@@ -43,11 +45,14 @@ impl Expert {
     fn target(&mut self, p: &Privileged) -> Vector {
         let behind = p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP);
         let approach = behind + p.outward * CLEARANCE;
-        let over = Vector::new(approach.x, approach.y, approach.z.max(p.object_top + 0.03));
+        let safe_z = approach.z.max(p.object_top + 0.03);
+        let over = Vector::new(approach.x, approach.y, safe_z);
         let near = |a: Vector, tol: f32| (p.ee - a).length() < tol;
         loop {
             match self.phase {
-                Phase::Over if near(over, 0.02) || p.ee.z >= over.z - 0.01 => self.phase = Phase::Approach,
+                Phase::Rise if p.ee.z >= safe_z - 0.01 => self.phase = Phase::Over,
+                Phase::Rise => return Vector::new(p.ee.x, p.ee.y, safe_z + 0.01),
+                Phase::Over if near(over, 0.015) => self.phase = Phase::Approach,
                 Phase::Over => return over,
                 Phase::Approach if near(approach, 0.015) => self.phase = Phase::Behind,
                 Phase::Approach => return approach,
@@ -59,7 +64,7 @@ impl Expert {
                     let along = rel.dot(p.tangent);
                     let off = (rel - p.tangent * along).length();
                     if along > 0.0 || off > 0.04 {
-                        self.phase = Phase::Over;
+                        self.phase = Phase::Rise;
                         continue;
                     }
                     return p.grasp + p.tangent * 0.05 - p.radial * 0.004;

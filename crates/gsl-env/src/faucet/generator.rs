@@ -157,9 +157,9 @@ fn scale_object(obj: &mut ArticulatedObject, s: f32) {
     }
     for j in &mut obj.joints {
         j.origin.xyz = j.origin.xyz.map(|v| v * s);
-        // Friction torques scale with lever arm.
-        j.friction *= s / 0.2;
-        j.damping *= s / 0.2;
+        // Friction torques scale with the lever arm.
+        j.friction *= s;
+        j.damping *= s;
     }
 }
 
@@ -236,7 +236,7 @@ impl Builder {
                 radius: self.uniform(&format!("{prefix}knob_radius"), 0.012, 0.02),
                 height: self.uniform(&format!("{prefix}knob_height"), 0.018, 0.03),
                 fin_reach: self.uniform(&format!("{prefix}knob_fin_reach"), 0.028, 0.045),
-                cross: self.coin(&format!("{prefix}knob_cross"), 0.5),
+                cross: self.coin(&format!("{prefix}knob_cross"), 0.0),
             }
         }
     }

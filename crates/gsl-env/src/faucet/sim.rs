@@ -174,7 +174,7 @@ pub struct EffectorParams {
 
 impl Default for EffectorParams {
     fn default() -> Self {
-        EffectorParams { radius: 0.012, mass: 0.3, kp: 400.0, kd: 40.0, max_force: 30.0, friction: 1.0 }
+        EffectorParams { radius: 0.012, mass: 0.3, kp: 400.0, kd: 40.0, max_force: 30.0, friction: 0.2 }
     }
 }
 
@@ -265,6 +265,9 @@ impl Scene {
             ColliderBuilder::ball(effector.radius)
                 .mass(effector.mass)
                 .friction(effector.friction)
+                // A fingertip slides along a handle: a high friction would wedge it against a
+                // rotating bar (the contact cannot slide radially while pushing tangentially).
+                .friction_combine_rule(CoefficientCombineRule::Min)
                 .collision_groups(InteractionGroups::new(EFFECTOR, OBJECT, InteractionTestMode::And)),
             Some(ee),
         );

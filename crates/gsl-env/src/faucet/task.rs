@@ -194,6 +194,11 @@ impl TurnFaucet {
         TurnFaucet { suite, config, episode: None }
     }
 
+    /// The live physics scene, for inspection (None before the first reset).
+    pub fn scene(&self) -> Option<&Scene> {
+        self.episode.as_ref().map(|e| &e.scene)
+    }
+
     pub fn suite(&self) -> &Arc<FaucetSuite> {
         &self.suite
     }
