@@ -67,7 +67,12 @@ impl Expert {
                         self.phase = Phase::Rise;
                         continue;
                     }
-                    return p.grasp + p.tangent * 0.05 - p.radial * 0.004;
+                    // Push along the direction of motion, and pull hard back onto the grasp
+                    // point's radius and height so the fingertip neither rides over the handle
+                    // nor slides off its end.
+                    let err = p.grasp - p.ee;
+                    let perp = err - p.tangent * err.dot(p.tangent);
+                    return p.ee + p.tangent * 0.06 + perp * 1.5;
                 }
             }
         }

@@ -228,13 +228,13 @@ impl Builder {
         if self.coin(&format!("{prefix}lever"), lever_prob) {
             Handle::Lever {
                 length: self.uniform(&format!("{prefix}lever_length"), 0.045, 0.09),
-                height: self.uniform(&format!("{prefix}lever_height"), 0.016, 0.026),
+                height: self.uniform(&format!("{prefix}lever_height"), 0.024, 0.034),
                 thickness: self.uniform(&format!("{prefix}lever_thickness"), 0.008, 0.014),
             }
         } else {
             Handle::Knob {
                 radius: self.uniform(&format!("{prefix}knob_radius"), 0.012, 0.02),
-                height: self.uniform(&format!("{prefix}knob_height"), 0.018, 0.03),
+                height: self.uniform(&format!("{prefix}knob_height"), 0.026, 0.04),
                 fin_reach: self.uniform(&format!("{prefix}knob_fin_reach"), 0.028, 0.045),
                 cross: self.coin(&format!("{prefix}knob_cross"), 0.0),
             }
@@ -272,7 +272,7 @@ impl Builder {
             }
             Handle::Knob { radius, height, fin_reach, cross } => {
                 shapes.push(cylinder_between(Vector::ZERO, out * height, radius));
-                let fin = [2.0 * fin_reach, 0.007, height * 0.9];
+                let fin = [2.0 * fin_reach, 0.008, height];
                 shapes.push(box_shape(out * (height / 2.0), fin, rot));
                 if cross {
                     shapes.push(box_shape(out * (height / 2.0), fin, frame(side, -arm, out)));
@@ -503,7 +503,7 @@ impl Builder {
         let zk = 0.01 + h * self.uniform("knob_height_frac", 0.45, 0.85);
         let handle = Handle::Knob {
             radius: self.uniform("knob_radius", 0.011, 0.016),
-            height: self.uniform("knob_height", 0.016, 0.026),
+            height: self.uniform("knob_height", 0.024, 0.034),
             fin_reach: self.uniform("knob_fin_reach", 0.025, 0.04),
             cross: false,
         };

@@ -174,7 +174,7 @@ pub struct EffectorParams {
 
 impl Default for EffectorParams {
     fn default() -> Self {
-        EffectorParams { radius: 0.012, mass: 0.3, kp: 400.0, kd: 40.0, max_force: 30.0, friction: 0.2 }
+        EffectorParams { radius: 0.01, mass: 0.3, kp: 400.0, kd: 40.0, max_force: 30.0, friction: 0.2 }
     }
 }
 
