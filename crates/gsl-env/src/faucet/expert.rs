@@ -28,6 +28,7 @@ pub struct Expert {
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
 const BEHIND_GAP: f32 = 0.02;
 const CLEARANCE: f32 = 0.06;
+const FAR_CLEARANCE: f32 = 0.15;
 
 impl Expert {
     pub fn reset(&mut self) {
@@ -44,7 +45,10 @@ impl Expert {
 
     fn target(&mut self, p: &Privileged) -> Vector {
         let behind = p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP);
-        let approach = behind + p.outward * CLEARANCE;
+        // Come in along the handle's own axis, from far enough out to clear what sticks out of
+        // the body beside it (a spout under a wall-mounted handle, say).
+        let reach = if p.outward.z.abs() > 0.7 { CLEARANCE } else { FAR_CLEARANCE };
+        let approach = behind + p.outward * reach;
         let safe_z = approach.z.max(p.object_top + 0.03);
         let over = Vector::new(approach.x, approach.y, safe_z);
         let near = |a: Vector, tol: f32| (p.ee - a).length() < tol;

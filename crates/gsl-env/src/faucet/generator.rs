@@ -414,7 +414,7 @@ impl Builder {
     }
 
     fn two_knob(&mut self) {
-        let w = self.uniform("base_width", 0.2, 0.26);
+        let w = self.uniform("base_width", 0.17, 0.22);
         let t = 0.012;
         let mut body = vec![box_shape(v(0.0, 0.0, t / 2.0), [w, 0.06, t], Rotation::IDENTITY)];
         let riser = self.uniform("riser_height", 0.03, 0.08);
@@ -423,7 +423,7 @@ impl Builder {
         let rho = self.uniform("arch_radius", 0.04, 0.07);
         let sweep = self.uniform("arch_sweep", 0.7 * PI, 0.9 * PI);
         body.extend(self.arc(v(0.0, 0.0, t + riser), rho, sweep, 7, sr));
-        let spacing = self.uniform("knob_spacing", 0.06, 0.1).min(w / 2.0 - 0.02);
+        let spacing = self.uniform("knob_spacing", 0.075, 0.095).min(w / 2.0 - 0.015);
         let post_h = self.uniform("post_height", 0.015, 0.04);
         let post_r = self.uniform("post_radius", 0.012, 0.018);
         for x in [-spacing, spacing] {
