@@ -115,7 +115,7 @@ pub fn generate(index: usize, count: usize, seed: u64) -> (FaucetInfo, Articulat
         Family::WallMounted => b.wall_mounted(),
         Family::CurvedSpout => b.curved_spout(),
     }
-    let size = b.uniform("size", 0.145, 0.265);
+    let scale_draw = b.uniform("scale_draw", 0.85, 1.2);
     let mut obj = ArticulatedObject {
         name: faucet_id(index),
         links: b.links,
@@ -123,8 +123,11 @@ pub fn generate(index: usize, count: usize, seed: u64) -> (FaucetInfo, Articulat
         switches: b.switches,
         meshes: BTreeMap::new(),
     };
+    // Scale by a modest factor (handles must stay big enough for a fingertip), then into the
+    // real suite's size range.
     let extent = rest_extent(&obj);
-    let scale = size / extent;
+    let scale = (extent * scale_draw).clamp(0.145, 0.265) / extent;
+    let size = extent * scale;
     scale_object(&mut obj, scale);
     let mut params = b.params;
     params.insert("scale".into(), scale);
@@ -328,7 +331,8 @@ impl Builder {
         let handle = self.random_handle("", 0.7);
         let sign = self.sign("axis_sign");
         if matches!(handle, Handle::Lever { .. }) && self.coin("lift_lever", 0.3) {
-            // A lift lever: hinge across the top, the bar pointing back, lifted up and over.
+            // A lift lever: hinge across the top, the bar pointing back, lifted up (about +x,
+            // whichever side its hub sticks out of).
             let range = self.uniform("range", 0.3 * PI, 0.45 * PI);
             let out = v(sign, 0.0, 0.0);
             self.switch(
@@ -338,7 +342,7 @@ impl Builder {
                 out,
                 v(0.0, 1.0, 0.0),
                 handle,
-                -sign,
+                sign,
                 range,
             );
         } else {
