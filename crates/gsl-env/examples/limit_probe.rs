@@ -6,9 +6,20 @@ fn main() {
     let idx: usize = std::env::args().nth(1).unwrap().parse().unwrap();
     let (_, obj) = generate(idx, 60, 0);
     let plan = Arc::new(ObjectPlan::new(&obj).unwrap());
-    for j in &plan.joints { println!("{} lower {} upper {} friction {} damping {}", j.name, j.lower, j.upper, j.friction, j.damping); }
+    for j in &plan.joints {
+        println!(
+            "{} lower {} upper {} friction {} damping {}",
+            j.name, j.lower, j.upper, j.friction, j.damping
+        );
+    }
     for (ji, j) in plan.joints.iter().enumerate() {
-        let mut s = Scene::new(plan.clone(), Pose::IDENTITY, Vector::new(0.0, -0.3, 0.3), EffectorParams::default(), 0.01);
+        let mut s = Scene::new(
+            plan.clone(),
+            Pose::IDENTITY,
+            Vector::new(0.0, -0.3, 0.3),
+            EffectorParams::default(),
+            0.01,
+        );
         let child = s.bodies[j.child_body];
         let axis = s.joint_frame(ji).rotation * Vector::X;
         for t in 0..200 {
@@ -16,7 +27,9 @@ fn main() {
             b.reset_torques(false);
             b.add_torque(axis * 0.1, true);
             s.step(Vector::new(0.0, -0.3, 0.3));
-            if t % 40 == 0 { println!("{} t{t} {:?} dofs {:?}", j.name, s.joint_state(ji), s.dofs); }
+            if t % 40 == 0 {
+                println!("{} t{t} {:?} dofs {:?}", j.name, s.joint_state(ji), s.dofs);
+            }
         }
     }
 }

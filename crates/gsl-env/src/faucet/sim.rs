@@ -204,6 +204,11 @@ impl Scene {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = dt;
+        // Handles are centimetres across: rapier's defaults are tuned for metre-sized bodies
+        // (2 cm speculative margin, contacts recycled until a pair moves 5 cm), which here
+        // leave stale "ghost" contacts that stop the fingertip short of the surface.
+        // A length unit of 10 cm scales those to 2 mm and 5 mm.
+        world.integration_parameters.length_unit = 0.1;
         let object_groups = InteractionGroups::new(OBJECT, EFFECTOR, InteractionTestMode::And);
         let mut bodies = Vec::new();
         for (i, b) in plan.bodies.iter().enumerate() {
