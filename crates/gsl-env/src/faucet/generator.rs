@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Rotation, Vector};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::f32::consts::{FRAC_PI_2, PI};
+use std::f32::consts::PI;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -381,7 +381,9 @@ impl Builder {
         let handle = self.random_handle("", 0.5);
         let sign = self.sign("axis_sign");
         if self.coin("side_mounted", 0.5) {
-            let beta = -FRAC_PI_2 + self.uniform("mount_angle", -0.8, 0.8);
+            // On the left or right flank of the column, clear of the spout in front.
+            let beta =
+                if self.coin("mount_left", 0.5) { PI } else { 0.0 } + self.uniform("mount_angle", -0.5, 0.5);
             let out = v(beta.cos(), beta.sin(), 0.0);
             let zk = 0.01 + h * self.uniform("mount_height_frac", 0.8, 0.95);
             let phi = self.uniform("arm_angle", -PI, PI);
@@ -436,7 +438,8 @@ impl Builder {
         self.body_link("base", body);
         let handle = self.random_handle("", 0.4);
         let sign = self.sign("axis_sign");
-        let phi = self.uniform("arm_angle", -PI, PI);
+        // Arms point away from the arch in the middle (the right one mirrors the left).
+        let phi = self.uniform("arm_angle", 0.6 * PI, 1.4 * PI);
         let range = self.uniform("range", 0.4 * PI, 0.8 * PI);
         let up = v(0.0, 0.0, 1.0);
         // Mirror images: the right-hand knob turns the other way, its arm mirrored in x.
@@ -476,7 +479,8 @@ impl Builder {
         let sign = self.sign("axis_sign");
         let xk = self.uniform("switch_x", -0.3, 0.3) * w;
         let zk = zc + hgt * self.uniform("switch_offset_frac", 0.1, 0.3);
-        let phi = self.uniform("arm_angle", -PI, PI);
+        // Not pointing down at the spout.
+        let phi = self.uniform("arm_angle", -0.25 * PI, 1.25 * PI);
         let range = self.uniform("range", 0.4 * PI, 0.85 * PI);
         let out = v(0.0, -1.0, 0.0);
         self.switch(

@@ -260,11 +260,7 @@ impl Scene {
             mb.update_rigid_bodies(&mut world.bodies, true);
         }
         let ee = world.insert_body(
-            RigidBodyBuilder::dynamic()
-                .translation(effector_at)
-                .lock_rotations()
-                .ccd_enabled(true)
-                .can_sleep(false),
+            RigidBodyBuilder::dynamic().translation(effector_at).lock_rotations().can_sleep(false),
         );
         world.insert_collider(
             ColliderBuilder::ball(effector.radius)
