@@ -466,21 +466,27 @@ impl Builder {
     }
 
     fn wall_mounted(&mut self) {
-        let (w, hgt) = (self.uniform("plate_width", 0.12, 0.2), self.uniform("plate_height", 0.1, 0.16));
-        let zc = self.uniform("plate_centre_height", 0.1, 0.16);
+        let handle = self.random_handle("", 0.6);
+        let reach = match handle {
+            Handle::Lever { length, .. } => length,
+            Handle::Knob { fin_reach, radius, .. } => fin_reach.max(radius),
+        };
+        let w = self.uniform("plate_width", 0.12, 0.2);
         let thick = 0.012;
-        // The wall plate lies in the xz plane with its front face at y = -thick.
-        let mut body = vec![box_shape(v(0.0, -thick / 2.0, zc), [w, thick, hgt], Rotation::IDENTITY)];
+        // The switch sits high enough that its whole sweep clears the spout below it: a real
+        // handle could not turn through the spout, and neither can the fingertip behind it.
         let sr = self.uniform("spout_radius", 0.009, 0.013);
-        let z_spout = zc - hgt * self.uniform("spout_offset_frac", 0.15, 0.35);
+        let z_spout = self.uniform("spout_height", 0.05, 0.09);
+        let zk = z_spout + sr + reach + self.uniform("switch_clearance", 0.035, 0.06);
+        let (lo, hi) = (z_spout - 0.03, zk + 0.03);
+        // The wall plate lies in the xz plane with its front face at y = -thick.
+        let mut body =
+            vec![box_shape(v(0.0, -thick / 2.0, (lo + hi) / 2.0), [w, thick, hi - lo], Rotation::IDENTITY)];
         body.extend(self.straight_spout(v(0.0, -thick, z_spout), sr));
         self.body_link("base", body);
-        let handle = self.random_handle("", 0.6);
         let sign = self.sign("axis_sign");
         let xk = self.uniform("switch_x", -0.3, 0.3) * w;
-        let zk = zc + hgt * self.uniform("switch_offset_frac", 0.1, 0.3);
-        // Not pointing down at the spout.
-        let phi = self.uniform("arm_angle", -0.25 * PI, 1.25 * PI);
+        let phi = self.uniform("arm_angle", -PI, PI);
         let range = self.uniform("range", 0.4 * PI, 0.85 * PI);
         let out = v(0.0, -1.0, 0.0);
         self.switch(
