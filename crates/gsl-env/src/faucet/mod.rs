@@ -53,3 +53,4 @@ pub mod sim;
 pub mod task;
 pub use task::{FaucetSuite, TaskConfig, TurnFaucet, Variation};
 pub mod expert;
+pub mod urdf;

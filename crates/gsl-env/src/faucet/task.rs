@@ -77,12 +77,42 @@ impl FaucetSuite {
     pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, String> {
         let variations = (0..count)
             .map(|i| {
-                let (info, obj) = generator::generate(i, count, seed);
+                let (info, generated) = generator::generate(i, count, seed);
+                // Run on exactly what `gsl env export` writes, through the same loader.
+                let obj = super::urdf::through_files(&generated).map_err(|e| e.to_string())?;
                 Variation::new(info.id.clone(), Some(info), obj)
             })
             .collect::<Result<_, _>>()?;
         Ok(FaucetSuite { variations })
     }
+    /// Every object folder under `dir` (sorted by name), each in the URDF layout.
+    pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, String> {
+        let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: cannot read: {e}", dir.display()))?;
+        let mut folders: Vec<std::path::PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.join(super::urdf::URDF_FILE).exists())
+            .collect();
+        folders.sort();
+        if folders.is_empty() {
+            return Err(format!(
+                "{}: no object folders (each needs a {})",
+                dir.display(),
+                super::urdf::URDF_FILE
+            ));
+        }
+        let variations = folders
+            .iter()
+            .map(|f| {
+                let obj = super::urdf::load(f).map_err(|e| e.to_string())?;
+                let info = std::fs::read_to_string(f.join("info.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str(&t).ok());
+                Variation::new(obj.name.clone(), info, obj)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(FaucetSuite { variations })
+    }
+
     pub fn len(&self) -> usize {
         self.variations.len()
     }
