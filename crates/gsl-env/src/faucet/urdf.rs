@@ -289,7 +289,12 @@ pub fn parse(
             parent: j.parent.link.clone(),
             child: j.child.link.clone(),
             origin: pose(&j.origin),
-            axis: axis.map(|v| (v / norm) as f32),
+            // Renormalise only what is not already unit length, so files round-trip exactly.
+            axis: if (norm - 1.0).abs() < 1e-6 {
+                axis.map(|v| v as f32)
+            } else {
+                axis.map(|v| (v / norm) as f32)
+            },
             damping,
             friction,
         });
