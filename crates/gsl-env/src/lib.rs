@@ -1,6 +1,12 @@
 //! Environments with object variations for Generalist–Specialist Learning.
+//!
+//! * [`Env`]: reset to a chosen variation with a seed, step with an action.
+//! * [`VecEnv`]: B of them in parallel, auto-resetting, drawing variations from a subset.
+//! * [`faucet`]: the TurnFaucet suite on rapier3d (procedural faucets, URDF + OBJ, expert).
 
 pub mod env;
 pub mod faucet;
+pub mod vec_env;
 
 pub use env::{Env, EnvError, Step, StepInfo};
+pub use vec_env::{EpisodeStats, VecEnv, VecStep};
