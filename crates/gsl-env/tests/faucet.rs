@@ -63,8 +63,8 @@ fn export_then_load_round_trips() {
         for (p, q) in ma.vertices.iter().zip(&mb.vertices) {
             assert!((Vector::from(*p) - Vector::from(*q)).length() < 1e-6);
         }
-        // Exporting the loaded object again gives the same files.
-        assert_eq!(urdf::export_files(&loaded)[0], urdf::export_files(&obj)[0]);
+        // Exporting the loaded object again gives the same files, meshes included.
+        assert_eq!(urdf::export_files(&loaded), urdf::export_files(&obj));
     }
     let from_dir = FaucetSuite::from_dir(dir.path()).unwrap();
     assert_eq!(from_dir.len(), 5);

@@ -1,5 +1,5 @@
 use clap::{Parser, Subcommand};
-use gsl::commands::{bench, partition};
+use gsl::commands::{bench, env, partition};
 use std::process::ExitCode;
 
 /// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
@@ -14,6 +14,8 @@ struct Cli {
 enum Command {
     /// Split variations into k groups by their features (random, k-means or balanced).
     Partition(partition::PartitionArgs),
+    /// The TurnFaucet suite: list, info, export, rollout.
+    Env(env::EnvArgs),
     /// Measure the speed of our hot paths.
     Bench(bench::BenchArgs),
 }
@@ -22,6 +24,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Partition(args) => partition::run(args),
+        Command::Env(args) => env::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

@@ -229,6 +229,11 @@ impl TurnFaucet {
         self.episode.as_ref().map(|e| &e.scene)
     }
 
+    /// Mutable access to the scene (benchmarks, tests); None before the first reset.
+    pub fn scene_mut(&mut self) -> Option<&mut Scene> {
+        self.episode.as_mut().map(|e| &mut e.scene)
+    }
+
     pub fn suite(&self) -> &Arc<FaucetSuite> {
         &self.suite
     }

@@ -91,7 +91,8 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
                 origin_xml(&Origin::default()),
                 geometry_xml(&Geometry::Mesh { filename: file.clone(), scale: [1.0; 3] })
             );
-            files.push((file, mesh.to_obj(&format!("{} / {}", obj.name, link.name))));
+            let text = mesh.to_obj(&format!("{} / {file}", obj.name));
+            files.push((file, text));
         }
         for shape in &link.collision {
             let _ = writeln!(
@@ -122,6 +123,12 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
         let _ = writeln!(urdf, "  </joint>");
     }
     urdf.push_str("</robot>\n");
+    // Mesh files the object already had (a loaded object's visuals and mesh collisions).
+    for (name, mesh) in &obj.meshes {
+        if !files.iter().any(|(f, _)| f == name) {
+            files.push((name.clone(), mesh.to_obj(&format!("{} / {name}", obj.name))));
+        }
+    }
     let mut semantics = String::new();
     for link in &obj.links {
         let parent_joint = obj.joints.iter().find(|j| j.child == link.name);

@@ -13,6 +13,15 @@ pub struct BenchArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchTarget {
+    /// TurnFaucet control steps per second (random actions over the 60 faucets): one env on one
+    /// thread, and a VecEnv over all cores.
+    Env {
+        /// Control steps to time per configuration.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Every partition method on uniform 2-D points, n = 60, 1,000, 10,000 and k = 4, 16.
     Partition {
         /// Print JSON rows instead of a table.
@@ -79,8 +88,104 @@ pub fn partition_rows(quick: bool) -> Result<Vec<PartitionBenchRow>> {
     Ok(rows)
 }
 
+#[derive(Debug, Serialize)]
+pub struct EnvBenchRow {
+    pub config: String,
+    pub envs: usize,
+    pub threads: usize,
+    pub substeps: usize,
+    pub steps_per_second: f64,
+    /// Share of the time spent inside rapier's `step` (single env only).
+    pub physics_fraction: Option<f64>,
+}
+
+pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
+    use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+    use gsl_env::{Env, VecEnv};
+    use rand::{Rng, SeedableRng};
+    let suite = std::sync::Arc::new(FaucetSuite::builtin(60, 0).map_err(anyhow::Error::msg)?);
+    let cfg = TaskConfig::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut rows = Vec::new();
+
+    // One environment, one thread; physics timed on its own by stepping a bare scene.
+    let mut env = TurnFaucet::new(suite.clone(), cfg.clone());
+    let mut variation = 0;
+    env.reset(0, variation)?;
+    let t = Instant::now();
+    for i in 0..steps {
+        let a = [0; 3].map(|_| rng.random_range(-1.0f32..1.0));
+        let s = env.step(&a)?;
+        if s.terminated || s.truncated {
+            variation = (variation + 1) % suite.len();
+            env.reset(i as u64, variation)?;
+        }
+    }
+    let total = t.elapsed().as_secs_f64();
+    let mut physics = 0.0;
+    env.reset(0, 0)?;
+    for _ in 0..steps.min(5_000) {
+        let scene = env.scene_mut().expect("reset");
+        let target = scene.effector_state().0;
+        let t = Instant::now();
+        for _ in 0..cfg.substeps {
+            scene.step(target);
+        }
+        physics += t.elapsed().as_secs_f64();
+    }
+    let physics_per_step = physics / steps.min(5_000) as f64;
+    rows.push(EnvBenchRow {
+        config: "single env".into(),
+        envs: 1,
+        threads: 1,
+        substeps: cfg.substeps,
+        steps_per_second: steps as f64 / total,
+        physics_fraction: Some((physics_per_step / (total / steps as f64)).min(1.0)),
+    });
+
+    let threads = rayon::current_num_threads();
+    for envs in [threads, 4 * threads] {
+        let all: Vec<usize> = (0..suite.len()).collect();
+        let list = (0..envs).map(|_| TurnFaucet::new(suite.clone(), cfg.clone())).collect();
+        let mut v = VecEnv::new(list, all, 0)?;
+        let rounds = steps / envs;
+        let t = Instant::now();
+        for _ in 0..rounds {
+            let a: Vec<f32> = (0..envs * 3).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+            v.step(&a)?;
+        }
+        rows.push(EnvBenchRow {
+            config: format!("VecEnv x{envs}"),
+            envs,
+            threads,
+            substeps: cfg.substeps,
+            steps_per_second: (rounds * envs) as f64 / t.elapsed().as_secs_f64(),
+            physics_fraction: None,
+        });
+    }
+    Ok(rows)
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.target {
+        BenchTarget::Env { steps, json } => {
+            let rows = env_rows(steps)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!(
+                    "{:<14} {:>5} {:>8} {:>9} {:>12} {:>9}",
+                    "config", "envs", "threads", "substeps", "steps/s", "physics"
+                );
+                for r in rows {
+                    let phys = r.physics_fraction.map_or("-".into(), |f| format!("{:.0}%", 100.0 * f));
+                    println!(
+                        "{:<14} {:>5} {:>8} {:>9} {:>12.0} {:>9}",
+                        r.config, r.envs, r.threads, r.substeps, r.steps_per_second, phys
+                    );
+                }
+            }
+        }
         BenchTarget::Partition { json, quick } => {
             let rows = partition_rows(quick)?;
             if json {

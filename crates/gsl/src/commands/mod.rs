@@ -1,2 +1,3 @@
 pub mod bench;
+pub mod env;
 pub mod partition;

@@ -1,0 +1,296 @@
+//! `gsl env`: the TurnFaucet suite — list, inspect, export, roll out a policy.
+
+use anyhow::{bail, Context, Result};
+use gsl_env::faucet::expert::Expert;
+use gsl_env::faucet::generator::{DEFAULT_SUITE_SEED, DEFAULT_SUITE_SIZE};
+use gsl_env::faucet::{urdf, FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::Env;
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Which suite a command runs on: the built-in generator or a folder of objects.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SuiteArgs {
+    /// Object folders in the URDF layout (`DIR/<id>/mobility.urdf`) instead of the built-in suite.
+    #[arg(long, value_name = "DIR", global = true)]
+    pub objects: Option<PathBuf>,
+    /// Number of generated faucets.
+    #[arg(long, default_value_t = DEFAULT_SUITE_SIZE, global = true)]
+    pub suite_size: usize,
+    /// Seed of the generated suite.
+    #[arg(long, default_value_t = DEFAULT_SUITE_SEED, global = true)]
+    pub suite_seed: u64,
+}
+
+impl SuiteArgs {
+    pub fn load(&self) -> Result<FaucetSuite> {
+        match &self.objects {
+            Some(dir) => FaucetSuite::from_dir(dir).map_err(anyhow::Error::msg),
+            None => {
+                if self.suite_size == 0 {
+                    bail!("--suite-size must be at least 1");
+                }
+                FaucetSuite::builtin(self.suite_size, self.suite_seed).map_err(anyhow::Error::msg)
+            }
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EnvArgs {
+    #[command(subcommand)]
+    pub command: EnvCommand,
+    #[command(flatten)]
+    pub suite: SuiteArgs,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum EnvCommand {
+    /// One line per variation: id, family, number of handles, size.
+    List {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Everything recorded about one variation.
+    Info {
+        id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write every variation as URDF + OBJ (PartNet-Mobility layout) under DIR.
+    Export {
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
+    /// Run a policy on one variation (or `all`) and report success rate, return and length.
+    Rollout {
+        /// A variation id, or `all` for every variation and a per-family summary.
+        id: String,
+        #[arg(long, default_value = "expert")]
+        policy: RolloutPolicy,
+        #[arg(long, default_value_t = 10)]
+        episodes: u64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum RolloutPolicy {
+    /// The privileged scripted controller.
+    Expert,
+    /// Uniform random actions.
+    Random,
+}
+
+#[derive(Debug, Serialize)]
+struct ListRow {
+    id: String,
+    family: Option<String>,
+    num_handles: usize,
+    size: Option<f32>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RolloutReport {
+    pub id: String,
+    pub policy: String,
+    pub episodes: u64,
+    pub success_rate: f64,
+    pub mean_return: f64,
+    pub mean_length: f64,
+}
+
+fn find(suite: &FaucetSuite, id: &str) -> Result<usize> {
+    suite.index_of(id).with_context(|| {
+        let ids: Vec<&str> = suite.variations.iter().map(|v| v.id.as_str()).collect();
+        let shown = if ids.len() > 6 {
+            format!("{} … {}", ids[..3].join(", "), ids[ids.len() - 1])
+        } else {
+            ids.join(", ")
+        };
+        format!("unknown variation '{id}' (this suite has {}: {shown})", ids.len())
+    })
+}
+
+/// Runs `episodes` seeded episodes of one variation.
+pub fn rollout(
+    suite: Arc<FaucetSuite>,
+    variation: usize,
+    policy: RolloutPolicy,
+    episodes: u64,
+    seed: u64,
+) -> Result<RolloutReport> {
+    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (mut successes, mut total_return, mut total_len) = (0u64, 0.0f64, 0u64);
+    for e in 0..episodes {
+        env.reset(seed.wrapping_mul(1_000_003).wrapping_add(e), variation)?;
+        let mut expert = Expert::default();
+        loop {
+            let action = match policy {
+                RolloutPolicy::Expert => expert.act(&env),
+                RolloutPolicy::Random => [0; 3].map(|_| rng.random_range(-1.0f32..1.0)),
+            };
+            let s = env.step(&action)?;
+            total_return += f64::from(s.reward);
+            total_len += 1;
+            if s.terminated || s.truncated {
+                successes += u64::from(s.info.success);
+                break;
+            }
+        }
+    }
+    let n = episodes.max(1) as f64;
+    Ok(RolloutReport {
+        id: suite.variations[variation].id.clone(),
+        policy: format!("{policy:?}").to_lowercase(),
+        episodes,
+        success_rate: successes as f64 / n,
+        mean_return: total_return / n,
+        mean_length: total_len as f64 / n,
+    })
+}
+
+pub fn run(args: &EnvArgs) -> Result<()> {
+    let suite = args.suite.load()?;
+    match &args.command {
+        EnvCommand::List { json } => {
+            let rows: Vec<ListRow> = suite
+                .variations
+                .iter()
+                .map(|v| ListRow {
+                    id: v.id.clone(),
+                    family: v.info.as_ref().map(|i| i.family.name().to_string()),
+                    num_handles: v.handles.len(),
+                    size: v.info.as_ref().map(|i| i.size),
+                })
+                .collect();
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!("{:<14} {:<15} {:>7} {:>7}", "id", "family", "handles", "size_m");
+                for r in rows {
+                    let size = r.size.map_or("-".to_string(), |s| format!("{s:.3}"));
+                    println!(
+                        "{:<14} {:<15} {:>7} {:>7}",
+                        r.id,
+                        r.family.as_deref().unwrap_or("-"),
+                        r.num_handles,
+                        size
+                    );
+                }
+            }
+        }
+        EnvCommand::Info { id, json } => {
+            let v = &suite.variations[find(&suite, id)?];
+            let joints: Vec<serde_json::Value> = v
+                .object
+                .joints
+                .iter()
+                .map(|j| {
+                    serde_json::json!({
+                        "name": j.name, "kind": j.kind, "parent": j.parent, "child": j.child,
+                        "axis": j.axis, "origin": j.origin, "damping": j.damping, "friction": j.friction,
+                        "switch": v.object.switches.contains(&j.name),
+                    })
+                })
+                .collect();
+            let value = serde_json::json!({
+                "id": v.id,
+                "family": v.info.as_ref().map(|i| i.family),
+                "num_handles": v.handles.len(),
+                "size": v.info.as_ref().map(|i| i.size),
+                "params": v.info.as_ref().map(|i| &i.params),
+                "links": v.object.links.iter().map(|l| &l.name).collect::<Vec<_>>(),
+                "joints": joints,
+            });
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&value)?);
+            } else {
+                println!(
+                    "{}  family {}  handles {}",
+                    v.id,
+                    value["family"].as_str().unwrap_or("-"),
+                    v.handles.len()
+                );
+                if let Some(info) = &v.info {
+                    println!("size {:.3} m", info.size);
+                    for (k, val) in &info.params {
+                        println!("  {k:<28} {val:.4}");
+                    }
+                }
+                for j in &v.object.joints {
+                    let sw = if v.object.switches.contains(&j.name) { " (switch)" } else { "" };
+                    println!(
+                        "joint {}{sw}: {:?} axis {:?} damping {:.4} friction {:.4}",
+                        j.name, j.kind, j.axis, j.damping, j.friction
+                    );
+                }
+            }
+        }
+        EnvCommand::Export { out } => {
+            std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+            for v in &suite.variations {
+                let folder = urdf::export(&v.object, out)
+                    .with_context(|| format!("cannot write under {}", out.display()))?;
+                if let Some(info) = &v.info {
+                    crate::fsio::write_atomic(
+                        &folder.join("info.json"),
+                        serde_json::to_string_pretty(info)?.as_bytes(),
+                    )?;
+                }
+            }
+            println!("wrote {} objects to {}", suite.len(), out.display());
+        }
+        EnvCommand::Rollout { id, policy, episodes, seed, json } if id == "all" => {
+            let suite = Arc::new(suite);
+            let reports: Vec<RolloutReport> = (0..suite.len())
+                .map(|v| rollout(suite.clone(), v, *policy, *episodes, *seed))
+                .collect::<Result<_>>()?;
+            let mut families: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+            for (v, r) in suite.variations.iter().zip(&reports) {
+                let fam = v.info.as_ref().map_or("-".to_string(), |i| i.family.name().to_string());
+                let e = families.entry(fam).or_default();
+                e.0 += r.success_rate;
+                e.1 += 1;
+            }
+            let summary: std::collections::BTreeMap<&String, f64> =
+                families.iter().map(|(f, (s, n))| (f, s / *n as f64)).collect();
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"variations": reports, "family_success_rate": summary}))?);
+            } else {
+                for r in &reports {
+                    println!("{:<14} success {:>5.1}%  return {:>7.3}  length {:>5.1}", r.id, 100.0 * r.success_rate, r.mean_return, r.mean_length);
+                }
+                for (f, s) in summary {
+                    println!("family {f:<15} success {:>5.1}%", 100.0 * s);
+                }
+                let worst = reports.iter().map(|r| r.success_rate).fold(1.0, f64::min);
+                println!("lowest per-variation success: {:.1}%", 100.0 * worst);
+            }
+        }
+        EnvCommand::Rollout { id, policy, episodes, seed, json } => {
+            let v = find(&suite, id)?;
+            let report = rollout(Arc::new(suite), v, *policy, *episodes, *seed)?;
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} {}: success {:.1}% over {} episodes, mean return {:.3}, mean length {:.1}",
+                    report.id,
+                    report.policy,
+                    100.0 * report.success_rate,
+                    report.episodes,
+                    report.mean_return,
+                    report.mean_length
+                );
+            }
+        }
+    }
+    Ok(())
+}

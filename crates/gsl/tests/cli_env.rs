@@ -1,0 +1,77 @@
+//! `gsl env` as a user runs it.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn gsl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gsl")).args(args).output().expect("run gsl")
+}
+
+fn json(out: Output) -> Value {
+    assert!(out.status.success(), "gsl failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn list_and_info_describe_the_suite() {
+    let list = json(gsl(&["env", "list", "--json"]));
+    let rows = list.as_array().unwrap();
+    assert_eq!(rows.len(), 60);
+    assert_eq!(rows[7]["id"], "faucet-0007");
+    for r in rows {
+        assert!(r["family"].is_string() && r["num_handles"].as_u64().unwrap() >= 1);
+    }
+    let info = json(gsl(&["env", "info", "faucet-0007", "--json"]));
+    assert_eq!(info["id"], "faucet-0007");
+    assert_eq!(info["family"], rows[7]["family"]);
+    assert!(info["params"]["scale"].as_f64().unwrap() > 0.0);
+    assert_eq!(
+        info["joints"].as_array().unwrap().iter().filter(|j| j["switch"] == true).count() as u64,
+        info["num_handles"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn export_writes_the_partnet_layout_and_objects_reads_it_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("suite");
+    let o = gsl(&["env", "--suite-size", "6", "export", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for i in 0..6 {
+        let f = out.join(format!("faucet-{i:04}"));
+        for file in ["mobility.urdf", "semantics.txt", "info.json", "textured_objs/base.obj"] {
+            assert!(f.join(file).exists(), "{} missing", f.join(file).display());
+        }
+    }
+    let built_in = json(gsl(&["env", "--suite-size", "6", "list", "--json"]));
+    let from_disk = json(gsl(&["env", "--objects", out.to_str().unwrap(), "list", "--json"]));
+    assert_eq!(built_in, from_disk);
+}
+
+#[test]
+fn rollout_reports_expert_and_random() {
+    let expert =
+        json(gsl(&["env", "rollout", "faucet-0003", "--policy", "expert", "--episodes", "10", "--json"]));
+    assert_eq!(expert["id"], "faucet-0003");
+    assert_eq!(expert["episodes"], 10);
+    assert!(expert["success_rate"].as_f64().unwrap() >= 0.9, "{expert}");
+    let random =
+        json(gsl(&["env", "rollout", "faucet-0003", "--policy", "random", "--episodes", "3", "--json"]));
+    assert!(random["success_rate"].as_f64().unwrap() < expert["success_rate"].as_f64().unwrap());
+    assert_eq!(random["mean_length"], 200.0);
+    // Same seed, same numbers.
+    let again =
+        json(gsl(&["env", "rollout", "faucet-0003", "--policy", "random", "--episodes", "3", "--json"]));
+    assert_eq!(random, again);
+}
+
+#[test]
+fn unknown_ids_and_bad_object_folders_are_errors() {
+    let o = gsl(&["env", "info", "faucet-0123"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown variation 'faucet-0123'"));
+    let dir = tempfile::tempdir().unwrap();
+    let o = gsl(&["env", "--objects", dir.path().to_str().unwrap(), "list"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no object folders"));
+}
