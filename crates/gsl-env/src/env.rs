@@ -39,10 +39,14 @@ pub struct StepInfo {
 pub trait Env {
     fn obs_dim(&self) -> usize;
     fn action_dim(&self) -> usize;
+    /// Actions live in [-bound, bound] per component; policies clip to it.
+    fn action_bound(&self) -> f32 {
+        1.0
+    }
     fn num_variations(&self) -> usize;
     /// Starts an episode of `variation`, all randomness drawn from `seed`.
     fn reset(&mut self, seed: u64, variation: usize) -> Result<Vec<f32>, EnvError>;
-    /// Actions are clipped to [-1, 1] per component; wrong length or NaN is an error.
+    /// Actions are clipped to [-bound, bound] per component; wrong length or NaN is an error.
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError>;
 }
 

@@ -3,9 +3,11 @@
 //! * [`Env`]: reset to a chosen variation with a seed, step with an action.
 //! * [`VecEnv`]: B of them in parallel, auto-resetting, drawing variations from a subset.
 //! * [`faucet`]: the TurnFaucet suite on rapier3d (procedural faucets, URDF + OBJ, expert).
+//! * [`pendulum`]: Gymnasium's Pendulum-v1, for checking PPO against peers.
 
 pub mod env;
 pub mod faucet;
+pub mod pendulum;
 pub mod vec_env;
 
 pub use env::{Env, EnvError, Step, StepInfo};

@@ -262,10 +262,21 @@ pub fn run(args: &EnvArgs) -> Result<()> {
             let summary: std::collections::BTreeMap<&String, f64> =
                 families.iter().map(|(f, (s, n))| (f, s / *n as f64)).collect();
             if *json {
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"variations": reports, "family_success_rate": summary}))?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &serde_json::json!({"variations": reports, "family_success_rate": summary})
+                    )?
+                );
             } else {
                 for r in &reports {
-                    println!("{:<14} success {:>5.1}%  return {:>7.3}  length {:>5.1}", r.id, 100.0 * r.success_rate, r.mean_return, r.mean_length);
+                    println!(
+                        "{:<14} success {:>5.1}%  return {:>7.3}  length {:>5.1}",
+                        r.id,
+                        100.0 * r.success_rate,
+                        r.mean_return,
+                        r.mean_length
+                    );
                 }
                 for (f, s) in summary {
                     println!("family {f:<15} success {:>5.1}%", 100.0 * s);
