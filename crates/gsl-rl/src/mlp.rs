@@ -1,0 +1,197 @@
+//! A tanh MLP with a hand-written forward and backward pass on matrixmultiply's sgemm.
+//!
+//! Written by hand because a general framework's per-op overhead dominates at PPO's sizes
+//! (40→256→256→8, batch 400): one fused pass here is three GEMMs forward and five backward,
+//! with no graph, no allocation per op, and parameters in one flat buffer that Adam, gradient
+//! clipping and checkpoints treat as a single vector. Gradients are checked against finite
+//! differences of an independent f64 implementation (tests/gradients.rs).
+
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+/// Layer sizes and where each layer's weights live in the flat parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    pub sizes: Vec<usize>,
+    /// Offsets of (weight [in × out], bias [out]) per layer.
+    offsets: Vec<(usize, usize)>,
+    pub num_params: usize,
+}
+
+/// Activations kept from a forward pass for the backward pass.
+#[derive(Debug, Clone, Default)]
+pub struct Cache {
+    pub batch: usize,
+    /// a_0 = input, a_l = tanh(z_l) for hidden layers, a_L = output (linear).
+    pub acts: Vec<Vec<f32>>,
+}
+
+impl Cache {
+    pub fn output(&self) -> &[f32] {
+        self.acts.last().expect("forward ran")
+    }
+}
+
+/// C = alpha · A·B + beta · C for row-major A [m×k], B [k×n], C [m×n], with explicit strides.
+#[allow(clippy::too_many_arguments)]
+fn gemm(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    a_rs: usize,
+    a_cs: usize,
+    b: &[f32],
+    b_rs: usize,
+    b_cs: usize,
+    beta: f32,
+    c: &mut [f32],
+) {
+    debug_assert!(c.len() >= m * n);
+    // SAFETY: the strides describe matrices inside the slices (checked by the callers' shapes).
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            a_rs as isize,
+            a_cs as isize,
+            b.as_ptr(),
+            b_rs as isize,
+            b_cs as isize,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+impl Mlp {
+    pub fn new(sizes: &[usize]) -> Mlp {
+        assert!(sizes.len() >= 2, "an MLP needs input and output sizes");
+        let mut offsets = Vec::new();
+        let mut at = 0;
+        for w in sizes.windows(2) {
+            offsets.push((at, at + w[0] * w[1]));
+            at += w[0] * w[1] + w[1];
+        }
+        Mlp { sizes: sizes.to_vec(), offsets, num_params: at }
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.sizes[0]
+    }
+    pub fn output_dim(&self) -> usize {
+        *self.sizes.last().unwrap()
+    }
+    pub fn num_layers(&self) -> usize {
+        self.offsets.len()
+    }
+    /// (weight, bias) ranges of layer `l` in the flat vector.
+    pub fn layer_ranges(&self, l: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let (w, b) = self.offsets[l];
+        let out = self.sizes[l + 1];
+        (w..b, b..b + out)
+    }
+
+    /// CleanRL's initialisation: orthogonal weights (gain √2 for hidden layers, `out_gain` for
+    /// the last), zero biases.
+    pub fn init(&self, out_gain: f32, rng: &mut impl Rng) -> Vec<f32> {
+        let mut params = vec![0.0; self.num_params];
+        for l in 0..self.num_layers() {
+            let (inp, out) = (self.sizes[l], self.sizes[l + 1]);
+            let gain = if l + 1 == self.num_layers() { out_gain } else { 2f32.sqrt() };
+            let q = orthogonal(out, inp, rng); // torch's weight layout [out × in]
+            let (w, _) = self.layer_ranges(l);
+            for i in 0..inp {
+                for o in 0..out {
+                    params[w.start + i * out + o] = gain * q[o * inp + i];
+                }
+            }
+        }
+        params
+    }
+
+    /// Forward pass over a batch (`x`: [batch × input_dim]).
+    pub fn forward(&self, params: &[f32], x: &[f32], batch: usize, cache: &mut Cache) {
+        assert_eq!(x.len(), batch * self.input_dim(), "input shape");
+        cache.batch = batch;
+        cache.acts.resize(self.sizes.len(), Vec::new());
+        cache.acts[0].clear();
+        cache.acts[0].extend_from_slice(x);
+        for l in 0..self.num_layers() {
+            let (inp, out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w, b) = self.layer_ranges(l);
+            let (prev, rest) = cache.acts.split_at_mut(l + 1);
+            let z = &mut rest[0];
+            z.clear();
+            // Start from the bias in every row, then add A·W.
+            for _ in 0..batch {
+                z.extend_from_slice(&params[b.clone()]);
+            }
+            gemm(batch, inp, out, &prev[l], inp, 1, &params[w], out, 1, 1.0, z);
+            if l + 1 < self.num_layers() {
+                z.iter_mut().for_each(|v| *v = v.tanh());
+            }
+        }
+    }
+
+    /// Backward pass: accumulates dLoss/dparams into `grads` given dLoss/doutput.
+    pub fn backward(
+        &self,
+        params: &[f32],
+        cache: &Cache,
+        grad_out: &[f32],
+        grads: &mut [f32],
+        scratch: &mut Vec<f32>,
+    ) {
+        let batch = cache.batch;
+        assert_eq!(grad_out.len(), batch * self.output_dim(), "gradient shape");
+        let mut delta = grad_out.to_vec();
+        for l in (0..self.num_layers()).rev() {
+            let (inp, out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w, b) = self.layer_ranges(l);
+            let a_prev = &cache.acts[l];
+            // dW [in × out] += a_prevᵀ · δ
+            gemm(inp, batch, out, a_prev, 1, inp, &delta, out, 1, 1.0, &mut grads[w.clone()]);
+            // db += Σ_rows δ
+            let gb = &mut grads[b];
+            for row in delta.chunks_exact(out) {
+                gb.iter_mut().zip(row).for_each(|(g, d)| *g += d);
+            }
+            if l > 0 {
+                // δ_prev [batch × in] = δ · Wᵀ, times tanh' = 1 − a².
+                scratch.clear();
+                scratch.resize(batch * inp, 0.0);
+                gemm(batch, out, inp, &delta, out, 1, &params[w], 1, out, 0.0, scratch);
+                scratch.iter_mut().zip(a_prev).for_each(|(d, a)| *d *= 1.0 - a * a);
+                std::mem::swap(&mut delta, scratch);
+            }
+        }
+    }
+}
+
+/// A random matrix [rows × cols] (row-major) with orthonormal rows or columns, whichever is
+/// fewer, as torch.nn.init.orthogonal_: QR of a Gaussian matrix, signs fixed by diag(R).
+pub fn orthogonal(rows: usize, cols: usize, rng: &mut impl Rng) -> Vec<f32> {
+    let (big, small) = (rows.max(cols), rows.min(cols));
+    let g = nalgebra::DMatrix::<f64>::from_fn(big, small, |_, _| rng.sample(StandardNormal));
+    let qr = g.qr();
+    let (mut q, r) = (qr.q(), qr.r());
+    for j in 0..small {
+        if r[(j, j)] < 0.0 {
+            q.column_mut(j).iter_mut().for_each(|v| *v = -*v);
+        }
+    }
+    // q is [big × small] with orthonormal columns.
+    let mut out = vec![0.0f32; rows * cols];
+    for i in 0..rows {
+        for j in 0..cols {
+            out[i * cols + j] = if rows >= cols { q[(i, j)] } else { q[(j, i)] } as f32;
+        }
+    }
+    out
+}
