@@ -97,6 +97,17 @@ impl<E: Env + Send> VecEnv<E> {
         Ok(())
     }
 
+    /// Re-seeds every environment's stream from `seed` (environment i: stream i) and starts
+    /// fresh episodes: a trainer that does this at the start of each collection depends only on
+    /// (seed, collection index), so it can resume exactly from a checkpoint.
+    pub fn reseed(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            slot.rng = ChaCha8Rng::seed_from_u64(seed);
+            slot.rng.set_stream(i as u64);
+        }
+        self.reset()
+    }
+
     /// Starts a fresh episode in every environment; returns [B × obs_dim].
     pub fn reset(&mut self) -> Result<Vec<f32>, EnvError> {
         let variations = &self.variations;

@@ -1,4 +1,11 @@
 //! Reinforcement learning for GSL: PPO (the generalist and the specialists) and PPO+DAPG (the
 //! fine-tune from demonstrations), on a hand-written MLP.
 
+pub mod adam;
+pub mod agent;
 pub mod mlp;
+pub mod normalizer;
+pub mod ppo;
+
+pub use agent::Agent;
+pub use ppo::{DemoBatch, Ppo, PpoConfig, PpoError, Rollout, UpdateStats};

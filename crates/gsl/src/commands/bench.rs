@@ -13,6 +13,17 @@ pub struct BenchArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchTarget {
+    /// PPO on Pendulum-v1 with the paper's hyper-parameters: end-to-end samples/s, and the time
+    /// of one minibatch step (policy + value forward, backward, Adam).
+    Ppo {
+        /// Environment steps to run.
+        #[arg(long, default_value_t = 40_000)]
+        steps: u64,
+        #[arg(long, default_value_t = 4)]
+        num_envs: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// TurnFaucet control steps per second (random actions over the 60 faucets): one env on one
     /// thread, and a VecEnv over all cores.
     Env {
@@ -166,8 +177,64 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
     Ok(rows)
 }
 
+#[derive(Debug, Serialize)]
+pub struct PpoBench {
+    pub steps: u64,
+    pub samples_per_second: f64,
+    pub collect_seconds_per_4000: f64,
+    pub update_seconds_per_4000: f64,
+    pub minibatch_step_ms: f64,
+    pub final_mean_return: Option<f64>,
+}
+
+pub fn ppo_bench(steps: u64, num_envs: usize) -> Result<PpoBench> {
+    use gsl_env::pendulum::Pendulum;
+    use gsl_env::VecEnv;
+    use gsl_rl::{Ppo, PpoConfig};
+    let cfg = PpoConfig { num_envs, ..PpoConfig::default() };
+    let mut venv = VecEnv::new((0..num_envs).map(|_| Pendulum::new()).collect(), vec![0], 0)?;
+    let mut ppo = Ppo::new(cfg, 3, 1, 2.0, 0)?;
+    let (mut collect, mut update, mut minibatches, mut last) = (0.0, 0.0, 0usize, None);
+    let t = Instant::now();
+    while ppo.global_step < steps {
+        let ro = ppo.collect(&mut venv)?;
+        collect += ro.collect_seconds;
+        let u = Instant::now();
+        let st = ppo.update(&ro, steps, None)?;
+        update += u.elapsed().as_secs_f64();
+        minibatches += st.epochs_run * ro.len().div_ceil(ppo.cfg.minibatch_size);
+        last = st.mean_return;
+    }
+    let total = t.elapsed().as_secs_f64();
+    let per = 4000.0 / ppo.global_step as f64;
+    Ok(PpoBench {
+        steps: ppo.global_step,
+        samples_per_second: ppo.global_step as f64 / total,
+        collect_seconds_per_4000: collect * per,
+        update_seconds_per_4000: update * per,
+        minibatch_step_ms: 1e3 * update / minibatches as f64,
+        final_mean_return: last,
+    })
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.target {
+        BenchTarget::Ppo { steps, num_envs, json } => {
+            let b = ppo_bench(steps, num_envs)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "PPO Pendulum-v1, paper hyper-parameters, {} steps: {:.0} samples/s; per 4,000 samples: collect {:.3} s, update {:.3} s; one minibatch step {:.2} ms (policy + value, batch 400); last mean return {:.1}",
+                    b.steps,
+                    b.samples_per_second,
+                    b.collect_seconds_per_4000,
+                    b.update_seconds_per_4000,
+                    b.minibatch_step_ms,
+                    b.final_mean_return.unwrap_or(f64::NAN)
+                );
+            }
+        }
         BenchTarget::Env { steps, json } => {
             let rows = env_rows(steps)?;
             if json {

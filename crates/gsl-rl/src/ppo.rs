@@ -1,0 +1,483 @@
+//! PPO with clipped surrogate, GAE, advantage normalisation, value loss, entropy bonus, Adam,
+//! global gradient-norm clipping and a target-KL early stop, laid out as CleanRL's
+//! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
+
+use crate::adam::{clip_grad_norm, Adam};
+use crate::agent::Agent;
+use crate::mlp::Cache;
+use gsl_env::{Env, EnvError, EpisodeStats, VecEnv};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Parallel environments.
+    pub num_envs: usize,
+    /// Samples per collection, over all environments (the paper: 4,000).
+    pub steps_per_collect: usize,
+    pub minibatch_size: usize,
+    /// Passes over each collection (the paper: 20).
+    pub epochs: usize,
+    pub gamma: f32,
+    pub gae_lambda: f32,
+    pub clip_coef: f32,
+    pub ent_coef: f32,
+    pub vf_coef: f32,
+    pub max_grad_norm: f32,
+    /// Stop an update's epochs once the approximate KL exceeds this (the paper: 0.1).
+    pub target_kl: Option<f32>,
+    pub learning_rate: f32,
+    /// Linearly anneal the learning rate to 0 over `total_steps`.
+    pub anneal_lr: bool,
+    pub norm_adv: bool,
+    /// CleanRL's clipped value loss.
+    pub clip_vloss: bool,
+    pub hidden: Vec<usize>,
+    pub init_log_std: f32,
+    pub normalize_obs: bool,
+    pub obs_clip: f32,
+    /// Rewards are multiplied by this before learning (not in the reported returns).
+    pub reward_scale: f32,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            num_envs: 8,
+            steps_per_collect: 4000,
+            minibatch_size: 400,
+            epochs: 20,
+            gamma: 0.99,
+            gae_lambda: 0.9,
+            clip_coef: 0.2,
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            target_kl: Some(0.1),
+            learning_rate: 3e-4,
+            anneal_lr: false,
+            norm_adv: true,
+            clip_vloss: false,
+            hidden: vec![256, 256],
+            init_log_std: 0.0,
+            normalize_obs: true,
+            obs_clip: 10.0,
+            reward_scale: 1.0,
+        }
+    }
+}
+
+impl PpoConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let checks = [
+            (self.num_envs > 0, "num_envs must be at least 1"),
+            (self.steps_per_collect >= self.num_envs, "steps_per_collect must be at least num_envs"),
+            (self.minibatch_size > 0, "minibatch_size must be at least 1"),
+            (self.epochs > 0, "epochs must be at least 1"),
+            (self.learning_rate > 0.0 && self.learning_rate.is_finite(), "learning_rate must be positive"),
+            (
+                (0.0..=1.0).contains(&self.gamma) && (0.0..=1.0).contains(&self.gae_lambda),
+                "gamma and gae_lambda must lie in [0, 1]",
+            ),
+            (
+                !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
+                "hidden must list positive layer sizes",
+            ),
+        ];
+        match checks.iter().find(|(ok, _)| !ok) {
+            Some((_, msg)) => Err(msg.to_string()),
+            None => Ok(()),
+        }
+    }
+    pub fn steps_per_env(&self) -> usize {
+        self.steps_per_collect / self.num_envs
+    }
+}
+
+/// One collection: flat arrays over [steps_per_env × num_envs] samples.
+#[derive(Debug, Clone, Default)]
+pub struct Rollout {
+    pub obs: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub logp: Vec<f32>,
+    pub values: Vec<f32>,
+    pub advantages: Vec<f32>,
+    pub returns: Vec<f32>,
+    pub episodes: Vec<EpisodeStats>,
+    pub collect_seconds: f64,
+}
+
+impl Rollout {
+    pub fn len(&self) -> usize {
+        self.logp.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.logp.is_empty()
+    }
+}
+
+/// Numbers from one update, for metrics.csv.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct UpdateStats {
+    pub update: u64,
+    pub steps: u64,
+    pub episodes: usize,
+    pub mean_return: Option<f64>,
+    pub success_rate: Option<f64>,
+    pub pg_loss: f64,
+    pub v_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_frac: f64,
+    pub explained_variance: f64,
+    pub epochs_run: usize,
+    pub learning_rate: f64,
+    pub samples_per_second: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PpoError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("invalid PPO config: {0}")]
+    Config(String),
+    #[error(
+        "update {update}: the loss became {value} (not finite); stopping before the parameters are touched"
+    )]
+    NonFinite { update: u64, value: f32 },
+}
+
+/// Demonstration data for DAPG: normalised at use with the agent's current statistics.
+#[derive(Debug, Clone, Default)]
+pub struct DemoBatch<'a> {
+    pub obs: &'a [f32],
+    pub actions: &'a [f32],
+    /// Weight of the demo NLL term this update (λ0 λ1^k in ManiSkill2-Learn's DAPG).
+    pub weight: f32,
+}
+
+pub struct Ppo {
+    pub cfg: PpoConfig,
+    pub agent: Agent,
+    pub adam: Adam,
+    pub seed: u64,
+    /// Updates done so far.
+    pub update: u64,
+    /// Environment steps collected so far.
+    pub global_step: u64,
+}
+
+fn rng_for(seed: u64, update: u64, purpose: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(purpose + 1));
+    rng.set_stream(update);
+    rng
+}
+
+impl Ppo {
+    pub fn new(
+        cfg: PpoConfig,
+        obs_dim: usize,
+        act_dim: usize,
+        action_bound: f32,
+        seed: u64,
+    ) -> Result<Ppo, PpoError> {
+        cfg.validate().map_err(PpoError::Config)?;
+        let mut rng = rng_for(seed, 0, 0);
+        let agent =
+            Agent::new(obs_dim, act_dim, &cfg.hidden, cfg.init_log_std, action_bound, cfg.obs_clip, &mut rng);
+        let adam = Adam::new(agent.params.len());
+        Ok(Ppo { cfg, agent, adam, seed, update: 0, global_step: 0 })
+    }
+
+    /// Collects `steps_per_collect` samples. Every collection starts from freshly seeded
+    /// episodes (seed, update index), so training depends only on the state saved between
+    /// updates and resumes exactly.
+    pub fn collect<E: Env + Send>(&mut self, venv: &mut VecEnv<E>) -> Result<Rollout, PpoError> {
+        let t0 = Instant::now();
+        let (b, od, ad) = (venv.num_envs(), venv.obs_dim(), venv.action_dim());
+        let steps = self.cfg.steps_per_env();
+        let n = steps * b;
+        let mut rng = rng_for(self.seed, self.update, 1);
+        let mut raw = venv.reseed(rng.random())?;
+        let mut ro = Rollout {
+            obs: Vec::with_capacity(n * od),
+            actions: Vec::with_capacity(n * ad),
+            logp: Vec::with_capacity(n),
+            values: Vec::with_capacity(n),
+            ..Default::default()
+        };
+        let mut rewards = Vec::with_capacity(n);
+        let mut dones = Vec::with_capacity(n);
+        let (mut pc, mut vc) = (Cache::default(), Cache::default());
+        let bound = self.agent.action_bound;
+        for _ in 0..steps {
+            if self.cfg.normalize_obs {
+                self.agent.obs_norm.update(&raw);
+            }
+            let mut obs = raw.clone();
+            if self.cfg.normalize_obs {
+                self.agent.obs_norm.normalize(&mut obs);
+            }
+            self.agent.mean(&obs, b, &mut pc);
+            self.agent.value(&obs, b, &mut vc);
+            let log_std: Vec<f32> = self.agent.log_std().to_vec();
+            let mut env_actions = Vec::with_capacity(b * ad);
+            for e in 0..b {
+                let mean = &pc.output()[e * ad..(e + 1) * ad];
+                let action: Vec<f32> = mean
+                    .iter()
+                    .zip(&log_std)
+                    .map(|(m, s)| m + s.exp() * rng.sample::<f32, _>(StandardNormal))
+                    .collect();
+                ro.logp.push(self.agent.log_prob(mean, &action));
+                env_actions.extend(action.iter().map(|a| a.clamp(-bound, bound)));
+                ro.actions.extend(action);
+            }
+            ro.values.extend_from_slice(vc.output());
+            ro.obs.extend_from_slice(&obs);
+            let s = venv.step(&env_actions)?;
+            // A truncated episode is not a terminal state: bootstrap with the value of its
+            // last observation, folded into the reward (as SB3 does).
+            let mut r: Vec<f32> = s.rewards.iter().map(|r| r * self.cfg.reward_scale).collect();
+            for (e, r_e) in r.iter_mut().enumerate() {
+                if s.truncated[e] && !s.terminated[e] {
+                    let mut fo = s.final_obs[e].clone().expect("final obs on episode end");
+                    if self.cfg.normalize_obs {
+                        self.agent.obs_norm.normalize(&mut fo);
+                    }
+                    let mut c = Cache::default();
+                    self.agent.value(&fo, 1, &mut c);
+                    *r_e += self.cfg.gamma * c.output()[0];
+                }
+            }
+            rewards.extend(r);
+            dones.extend((0..b).map(|e| s.terminated[e] || s.truncated[e]));
+            ro.episodes.extend(s.finished);
+            raw = s.obs;
+        }
+        // Value of where each environment stands after the last step.
+        let mut obs = raw;
+        if self.cfg.normalize_obs {
+            self.agent.obs_norm.normalize(&mut obs);
+        }
+        self.agent.value(&obs, b, &mut vc);
+        let last_values = vc.output().to_vec();
+        // GAE(λ), backwards in time per environment.
+        ro.advantages = vec![0.0; n];
+        let mut next_adv = vec![0.0f32; b];
+        for t in (0..steps).rev() {
+            for e in 0..b {
+                let i = t * b + e;
+                let next_value = if t + 1 == steps { last_values[e] } else { ro.values[i + b] };
+                let live = if dones[i] { 0.0 } else { 1.0 };
+                let delta = rewards[i] + self.cfg.gamma * next_value * live - ro.values[i];
+                next_adv[e] = delta + self.cfg.gamma * self.cfg.gae_lambda * live * next_adv[e];
+                ro.advantages[i] = next_adv[e];
+            }
+        }
+        ro.returns = ro.advantages.iter().zip(&ro.values).map(|(a, v)| a + v).collect();
+        self.global_step += n as u64;
+        ro.collect_seconds = t0.elapsed().as_secs_f64();
+        Ok(ro)
+    }
+
+    /// The learning rate of the current update (annealed over `total_steps` if configured).
+    pub fn learning_rate(&self, total_steps: u64) -> f32 {
+        if self.cfg.anneal_lr && total_steps > 0 {
+            let frac = 1.0
+                - (self.global_step.saturating_sub(self.cfg.steps_per_collect as u64)) as f32
+                    / total_steps as f32;
+            self.cfg.learning_rate * frac.max(0.0)
+        } else {
+            self.cfg.learning_rate
+        }
+    }
+
+    /// PPO update on one collection; with `demos`, adds DAPG's weighted demonstration NLL.
+    pub fn update(
+        &mut self,
+        ro: &Rollout,
+        total_steps: u64,
+        demos: Option<&DemoBatch>,
+    ) -> Result<UpdateStats, PpoError> {
+        let t0 = Instant::now();
+        let (od, ad) = (self.agent.obs_dim(), self.agent.act_dim());
+        let n = ro.len();
+        let mb = self.cfg.minibatch_size.min(n);
+        let lr = self.learning_rate(total_steps);
+        let mut rng = rng_for(self.seed, self.update, 2);
+        let mut idx: Vec<usize> = (0..n).collect();
+        let (ar, lr_, cr) = (self.agent.actor_range(), self.agent.log_std_range(), self.agent.critic_range());
+        let mut grads = vec![0.0f32; self.agent.params.len()];
+        let (mut pc, mut vc, mut dc) = (Cache::default(), Cache::default(), Cache::default());
+        let (mut s1, mut s2) = (Vec::new(), Vec::new());
+        let mut stats = UpdateStats::default();
+        let (mut sum_pg, mut sum_v, mut sum_cf, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+        let mut approx_kl = 0.0f64;
+        let mut demo_idx: Vec<usize> = demos.map_or(Vec::new(), |d| (0..d.actions.len() / ad).collect());
+        let mut demo_obs = Vec::new();
+        for epoch in 0..self.cfg.epochs {
+            idx.shuffle(&mut rng);
+            demo_idx.shuffle(&mut rng);
+            let mut demo_at = 0;
+            let mut kl_sum = 0.0f64;
+            let mut kl_n = 0usize;
+            for chunk in idx.chunks(mb) {
+                let m = chunk.len();
+                let gather = |src: &[f32], w: usize| -> Vec<f32> {
+                    chunk.iter().flat_map(|&i| src[i * w..(i + 1) * w].iter().copied()).collect()
+                };
+                let (obs, act) = (gather(&ro.obs, od), gather(&ro.actions, ad));
+                let mut adv: Vec<f32> = chunk.iter().map(|&i| ro.advantages[i]).collect();
+                if self.cfg.norm_adv && m > 1 {
+                    let mean = adv.iter().sum::<f32>() / m as f32;
+                    let std =
+                        (adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / (m - 1) as f32).sqrt();
+                    adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+                }
+                let params = &self.agent.params;
+                let (actor, critic) = (&self.agent.actor, &self.agent.critic);
+                rayon::join(
+                    || actor.forward(&params[ar.clone()], &obs, m, &mut pc),
+                    || critic.forward(&params[cr.clone()], &obs, m, &mut vc),
+                );
+                let log_std: Vec<f32> = self.agent.log_std().to_vec();
+                let inv_var: Vec<f32> = log_std.iter().map(|s| (-2.0 * s).exp()).collect();
+                let mut g_mean = vec![0.0f32; m * ad];
+                let mut g_logstd = vec![0.0f32; ad];
+                let (mut pg_loss, mut clipped) = (0.0f32, 0usize);
+                for (k, &i) in chunk.iter().enumerate() {
+                    let mean = &pc.output()[k * ad..(k + 1) * ad];
+                    let a = &act[k * ad..(k + 1) * ad];
+                    let logratio = self.agent.log_prob(mean, a) - ro.logp[i];
+                    let ratio = logratio.exp();
+                    kl_sum += f64::from((ratio - 1.0) - logratio);
+                    kl_n += 1;
+                    if (ratio - 1.0).abs() > self.cfg.clip_coef {
+                        clipped += 1;
+                    }
+                    let unclipped = -adv[k] * ratio;
+                    let clipped_term =
+                        -adv[k] * ratio.clamp(1.0 - self.cfg.clip_coef, 1.0 + self.cfg.clip_coef);
+                    pg_loss += unclipped.max(clipped_term);
+                    // d/dlogp of max(−A r, −A clip(r)): −A r where the unclipped term is the max.
+                    if unclipped >= clipped_term {
+                        let dl = -adv[k] * ratio / m as f32;
+                        for j in 0..ad {
+                            let diff = a[j] - mean[j];
+                            g_mean[k * ad + j] += dl * diff * inv_var[j];
+                            g_logstd[j] += dl * (diff * diff * inv_var[j] - 1.0);
+                        }
+                    }
+                }
+                pg_loss /= m as f32;
+                // Value loss: 0.5 · mean (v − R)², optionally clipped as CleanRL.
+                let mut g_v = vec![0.0f32; m];
+                let mut v_loss = 0.0f32;
+                for (k, &i) in chunk.iter().enumerate() {
+                    let v = vc.output()[k];
+                    let ret = ro.returns[i];
+                    let unclipped = (v - ret) * (v - ret);
+                    if self.cfg.clip_vloss {
+                        let vclip =
+                            ro.values[i] + (v - ro.values[i]).clamp(-self.cfg.clip_coef, self.cfg.clip_coef);
+                        let clipped_l = (vclip - ret) * (vclip - ret);
+                        v_loss += 0.5 * unclipped.max(clipped_l);
+                        if unclipped >= clipped_l {
+                            g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
+                        }
+                    } else {
+                        v_loss += 0.5 * unclipped;
+                        g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
+                    }
+                }
+                v_loss /= m as f32;
+                if !pg_loss.is_finite() || !v_loss.is_finite() {
+                    return Err(PpoError::NonFinite {
+                        update: self.update + 1,
+                        value: if pg_loss.is_finite() { v_loss } else { pg_loss },
+                    });
+                }
+                // Entropy bonus: −ent_coef · H, dH/dlog_std = 1.
+                g_logstd.iter_mut().for_each(|g| *g -= self.cfg.ent_coef);
+                grads.iter_mut().for_each(|g| *g = 0.0);
+                {
+                    let (ga, rest) = grads.split_at_mut(lr_.start);
+                    let (gl, gc) = rest.split_at_mut(ad);
+                    gl.iter_mut().zip(&g_logstd).for_each(|(g, d)| *g += d);
+                    rayon::join(
+                        || actor.backward(&params[ar.clone()], &pc, &g_mean, ga, &mut s1),
+                        || critic.backward(&params[cr.clone()], &vc, &g_v, gc, &mut s2),
+                    );
+                }
+                // DAPG: + w · mean NLL of demonstration actions under the policy.
+                if let Some(d) = demos.filter(|d| d.weight > 0.0 && !demo_idx.is_empty()) {
+                    let take: Vec<usize> = (0..m).map(|k| demo_idx[(demo_at + k) % demo_idx.len()]).collect();
+                    demo_at += m;
+                    demo_obs.clear();
+                    for &i in &take {
+                        demo_obs.extend_from_slice(&d.obs[i * od..(i + 1) * od]);
+                    }
+                    if self.cfg.normalize_obs {
+                        self.agent.obs_norm.normalize(&mut demo_obs);
+                    }
+                    actor.forward(&params[ar.clone()], &demo_obs, m, &mut dc);
+                    let mut g_dm = vec![0.0f32; m * ad];
+                    let (ga, rest) = grads.split_at_mut(lr_.start);
+                    for (k, &i) in take.iter().enumerate() {
+                        for j in 0..ad {
+                            // NLL = 0.5 z² + log σ + const; dNLL/dμ = −(a−μ)/σ², dNLL/dlogσ = 1 − z².
+                            let diff = d.actions[i * ad + j] - dc.output()[k * ad + j];
+                            g_dm[k * ad + j] = -d.weight * diff * inv_var[j] / m as f32;
+                            rest[j] += d.weight * (1.0 - diff * diff * inv_var[j]) / m as f32;
+                        }
+                    }
+                    actor.backward(&params[ar.clone()], &dc, &g_dm, ga, &mut s1);
+                }
+                clip_grad_norm(&mut grads, self.cfg.max_grad_norm);
+                self.adam.step(&mut self.agent.params, &grads, lr);
+                sum_pg += f64::from(pg_loss);
+                sum_v += f64::from(v_loss);
+                sum_cf += clipped as f64 / m as f64;
+                count += 1;
+            }
+            approx_kl = kl_sum / kl_n.max(1) as f64;
+            stats.epochs_run = epoch + 1;
+            if self.cfg.target_kl.is_some_and(|t| approx_kl > f64::from(t)) {
+                break;
+            }
+        }
+        self.update += 1;
+        let var_y = variance(&ro.returns);
+        let resid: Vec<f32> = ro.returns.iter().zip(&ro.values).map(|(r, v)| r - v).collect();
+        stats.update = self.update;
+        stats.steps = self.global_step;
+        stats.episodes = ro.episodes.len();
+        if !ro.episodes.is_empty() {
+            let k = ro.episodes.len() as f64;
+            stats.mean_return =
+                Some(ro.episodes.iter().map(|e| f64::from(e.episode_return)).sum::<f64>() / k);
+            stats.success_rate = Some(ro.episodes.iter().filter(|e| e.success).count() as f64 / k);
+        }
+        stats.pg_loss = sum_pg / count.max(1) as f64;
+        stats.v_loss = sum_v / count.max(1) as f64;
+        stats.entropy = f64::from(self.agent.entropy());
+        stats.approx_kl = approx_kl;
+        stats.clip_frac = sum_cf / count.max(1) as f64;
+        stats.explained_variance = if var_y == 0.0 { f64::NAN } else { 1.0 - variance(&resid) / var_y };
+        stats.learning_rate = f64::from(lr);
+        stats.samples_per_second = n as f64 / (ro.collect_seconds + t0.elapsed().as_secs_f64());
+        Ok(stats)
+    }
+}
+
+fn variance(x: &[f32]) -> f64 {
+    let n = x.len() as f64;
+    let mean = x.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    x.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n
+}
