@@ -3,6 +3,7 @@
 
 pub mod adam;
 pub mod agent;
+pub mod checkpoint;
 pub mod mlp;
 pub mod normalizer;
 pub mod ppo;

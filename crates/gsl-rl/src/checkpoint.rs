@@ -1,0 +1,200 @@
+//! PPO checkpoints: weights, optimiser state and observation statistics in safetensors, the
+//! run's bookkeeping (config, sizes, counters) in a JSON sidecar. Both are written to temporary
+//! files and renamed, tensors first, so a kill leaves the previous checkpoint usable.
+
+use crate::adam::Adam;
+use crate::agent::Agent;
+use crate::normalizer::RunningNorm;
+use crate::ppo::{Ppo, PpoConfig};
+use safetensors::tensor::{Dtype, TensorView};
+use safetensors::SafeTensors;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+pub const TENSORS_FILE: &str = "checkpoint.safetensors";
+pub const SIDECAR_FILE: &str = "checkpoint.json";
+const FORMAT: &str = "gsl-ppo-1";
+
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{path}: no checkpoint here ({error})")]
+    Missing { path: PathBuf, error: std::io::Error },
+    #[error("{path}: corrupt checkpoint: {message}")]
+    Corrupt { path: PathBuf, message: String },
+    #[error("{path}: tensor '{name}' has shape {got:?}, expected {expected:?}")]
+    Shape { path: PathBuf, name: String, got: Vec<usize>, expected: Vec<usize> },
+    #[error("{path}: checkpoint is for observations of size {ckpt_obs} and actions of size {ckpt_act}, but the environment has {env_obs} and {env_act}")]
+    Dims { path: PathBuf, ckpt_obs: usize, ckpt_act: usize, env_obs: usize, env_act: usize },
+    #[error("cannot write {path}: {error}")]
+    Write { path: PathBuf, error: std::io::Error },
+}
+
+/// What the JSON sidecar holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sidecar {
+    pub format: String,
+    pub config: PpoConfig,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    pub action_bound: f32,
+    pub seed: u64,
+    pub update: u64,
+    pub global_step: u64,
+    pub adam_t: u64,
+    /// Free-form description of the task the policy was trained on (env name, variations).
+    pub task: serde_json::Value,
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
+    let err = |error| CheckpointError::Write { path: path.to_owned(), error };
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(err)?;
+    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+fn f64_bytes(v: &[f64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+impl Ppo {
+    /// Writes `dir/checkpoint.safetensors` and `dir/checkpoint.json`.
+    pub fn save(&self, dir: &Path, task: serde_json::Value) -> Result<(), CheckpointError> {
+        std::fs::create_dir_all(dir)
+            .map_err(|error| CheckpointError::Write { path: dir.to_owned(), error })?;
+        let n = &self.agent.obs_norm;
+        let tensors: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
+            ("params", Dtype::F32, vec![self.agent.params.len()], f32_bytes(&self.agent.params)),
+            ("adam.m", Dtype::F32, vec![self.adam.m.len()], f32_bytes(&self.adam.m)),
+            ("adam.v", Dtype::F32, vec![self.adam.v.len()], f32_bytes(&self.adam.v)),
+            ("obs_norm.mean", Dtype::F64, vec![n.dim()], f64_bytes(&n.mean)),
+            ("obs_norm.var", Dtype::F64, vec![n.dim()], f64_bytes(&n.var)),
+            ("obs_norm.count", Dtype::F64, vec![1], f64_bytes(&[n.count])),
+        ];
+        let views: Vec<(String, TensorView)> = tensors
+            .iter()
+            .map(|(name, dt, shape, data)| {
+                (name.to_string(), TensorView::new(*dt, shape.clone(), data).expect("sizes match"))
+            })
+            .collect();
+        let meta: HashMap<String, String> =
+            [("format".to_string(), FORMAT.to_string()), ("update".to_string(), self.update.to_string())]
+                .into();
+        let path = dir.join(TENSORS_FILE);
+        let bytes = safetensors::serialize(views, &Some(meta))
+            .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
+        write_atomic(&path, &bytes)?;
+        let sidecar = Sidecar {
+            format: FORMAT.into(),
+            config: self.cfg.clone(),
+            obs_dim: self.agent.obs_dim(),
+            act_dim: self.agent.act_dim(),
+            action_bound: self.agent.action_bound,
+            seed: self.seed,
+            update: self.update,
+            global_step: self.global_step,
+            adam_t: self.adam.t,
+            task,
+        };
+        write_atomic(
+            &dir.join(SIDECAR_FILE),
+            serde_json::to_string_pretty(&sidecar).expect("serialisable").as_bytes(),
+        )
+    }
+
+    /// Reads a checkpoint written by [`Ppo::save`], checking every tensor's presence and shape.
+    pub fn load(dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
+        let sc_path = dir.join(SIDECAR_FILE);
+        let text = std::fs::read_to_string(&sc_path)
+            .map_err(|error| CheckpointError::Missing { path: sc_path.clone(), error })?;
+        let sc: Sidecar = serde_json::from_str(&text)
+            .map_err(|e| CheckpointError::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
+        let path = dir.join(TENSORS_FILE);
+        let corrupt = |message: String| CheckpointError::Corrupt { path: path.clone(), message };
+        let bytes =
+            std::fs::read(&path).map_err(|error| CheckpointError::Missing { path: path.clone(), error })?;
+        let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
+        let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| corrupt(e.to_string()))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(FORMAT) {
+            return Err(corrupt(format!("not a {FORMAT} checkpoint (format {:?})", meta.get("format"))));
+        }
+        if meta.get("update") != Some(&sc.update.to_string()) {
+            return Err(corrupt(format!(
+                "tensors are from update {:?} but the sidecar says {}",
+                meta.get("update"),
+                sc.update
+            )));
+        }
+        let mut ppo = Ppo::new(sc.config.clone(), sc.obs_dim, sc.act_dim, sc.action_bound, sc.seed)
+            .map_err(|e| CheckpointError::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
+        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> Result<Vec<u8>, CheckpointError> {
+            let t = st.tensor(name).map_err(|_| corrupt(format!("missing tensor '{name}'")))?;
+            if t.dtype() != dtype {
+                return Err(corrupt(format!("tensor '{name}' is {:?}, expected {dtype:?}", t.dtype())));
+            }
+            if t.shape() != shape.as_slice() {
+                return Err(CheckpointError::Shape {
+                    path: path.clone(),
+                    name: name.into(),
+                    got: t.shape().to_vec(),
+                    expected: shape,
+                });
+            }
+            Ok(t.data().to_vec())
+        };
+        let f32s = |b: Vec<u8>| -> Vec<f32> {
+            b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
+        };
+        let f64s = |b: Vec<u8>| -> Vec<f64> {
+            b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
+        };
+        let np = ppo.agent.params.len();
+        let d = sc.obs_dim;
+        ppo.agent.params = f32s(get("params", Dtype::F32, vec![np])?);
+        ppo.adam = Adam {
+            m: f32s(get("adam.m", Dtype::F32, vec![np])?),
+            v: f32s(get("adam.v", Dtype::F32, vec![np])?),
+            t: sc.adam_t,
+            ..Adam::new(0)
+        };
+        ppo.agent.obs_norm = RunningNorm {
+            mean: f64s(get("obs_norm.mean", Dtype::F64, vec![d])?),
+            var: f64s(get("obs_norm.var", Dtype::F64, vec![d])?),
+            count: f64s(get("obs_norm.count", Dtype::F64, vec![1])?)[0],
+            clip: sc.config.obs_clip,
+        };
+        if ppo.agent.params.iter().any(|p| !p.is_finite()) {
+            return Err(corrupt("parameters contain NaN or infinity".into()));
+        }
+        ppo.update = sc.update;
+        ppo.global_step = sc.global_step;
+        Ok((ppo, sc))
+    }
+
+    /// Errors unless this policy fits an environment of these sizes.
+    pub fn check_dims(&self, dir: &Path, obs_dim: usize, act_dim: usize) -> Result<(), CheckpointError> {
+        let (o, a) = (self.agent.obs_dim(), self.agent.act_dim());
+        if (o, a) != (obs_dim, act_dim) {
+            return Err(CheckpointError::Dims {
+                path: dir.to_owned(),
+                ckpt_obs: o,
+                ckpt_act: a,
+                env_obs: obs_dim,
+                env_act: act_dim,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Loads just the agent (for evaluation).
+pub fn load_agent(dir: &Path) -> Result<(Agent, Sidecar), CheckpointError> {
+    let (ppo, sc) = Ppo::load(dir)?;
+    Ok((ppo.agent, sc))
+}

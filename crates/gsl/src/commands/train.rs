@@ -1,0 +1,400 @@
+//! `gsl train` and `gsl eval`: PPO on Pendulum or the faucet suite, with checkpoints,
+//! metrics.csv and exact resume; per-variation evaluation of a checkpoint.
+
+use super::env::SuiteArgs;
+use crate::fsio::write_atomic;
+use anyhow::{bail, Context, Result};
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::pendulum::Pendulum;
+use gsl_env::{Env, VecEnv};
+use gsl_rl::{Ppo, PpoConfig, UpdateStats};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnvName {
+    Pendulum,
+    Faucet,
+}
+
+/// The TOML a run is configured by: PPO's hyper-parameters and the faucet task's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub ppo: PpoConfig,
+    pub task: TaskConfig,
+}
+
+impl TrainConfig {
+    /// Defaults that suit each environment: the paper's for the faucet; for Pendulum the same
+    /// hyper-parameters with 4 environments (what the SB3 comparison runs).
+    pub fn for_env(env: EnvName) -> TrainConfig {
+        let mut c = TrainConfig::default();
+        if env == EnvName::Pendulum {
+            c.ppo.num_envs = 4;
+        }
+        c
+    }
+
+    /// Reads a TOML file over the env's defaults; unknown keys are errors naming the key.
+    pub fn load(path: &Path, env: EnvName) -> Result<TrainConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config {}", path.display()))?;
+        let mut base = toml::Table::try_from(TrainConfig::for_env(env)).expect("serialisable");
+        let user: toml::Table =
+            toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
+        merge(&mut base, user);
+        let cfg: TrainConfig = toml::Value::Table(base)
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+        cfg.ppo.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        Ok(cfg)
+    }
+}
+
+fn merge(base: &mut toml::Table, user: toml::Table) {
+    for (k, v) in user {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    #[arg(long, value_enum)]
+    pub env: EnvName,
+    #[command(flatten)]
+    pub suite: SuiteArgs,
+    /// Comma-separated variation indices to train on (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub variations: Option<Vec<usize>>,
+    /// Environment steps in total (default: 200,000 for Pendulum, 3,000,000 for the faucet).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// TOML with [ppo] and [task] tables over the defaults.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Run directory: checkpoint, metrics.csv, config.toml.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Continue from DIR's last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    #[arg(long)]
+    pub json: bool,
+    /// No per-update lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub const METRICS_FILE: &str = "metrics.csv";
+const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
+
+fn metrics_row(s: &UpdateStats) -> String {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.update,
+        s.steps,
+        s.episodes,
+        opt(s.mean_return),
+        opt(s.success_rate),
+        s.pg_loss,
+        s.v_loss,
+        s.entropy,
+        s.approx_kl,
+        s.clip_frac,
+        s.explained_variance,
+        s.epochs_run,
+        s.learning_rate,
+        s.samples_per_second
+    )
+}
+
+/// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
+/// its checkpoint), as one string.
+fn metrics_upto(path: &Path, upto: u64) -> String {
+    let mut out = format!("{METRICS_HEADER}\n");
+    if let Ok(text) = std::fs::read_to_string(path) {
+        for line in text.lines().skip(1) {
+            if line.split(',').next().and_then(|u| u.parse::<u64>().ok()).is_some_and(|u| u <= upto) {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+#[derive(Debug, Serialize)]
+pub struct TrainSummary {
+    pub steps: u64,
+    pub updates: u64,
+    pub mean_return: Option<f64>,
+    pub success_rate: Option<f64>,
+}
+
+/// The loop every trainer in gsl runs: collect, update, checkpoint, log, until `total_steps`.
+/// A checkpoint is written after every update, so a kill loses at most the update in flight.
+pub fn train_loop<E: Env + Send>(
+    ppo: &mut Ppo,
+    venv: &mut VecEnv<E>,
+    total_steps: u64,
+    dir: &Path,
+    task: &serde_json::Value,
+    mut on_update: impl FnMut(&UpdateStats),
+) -> Result<Vec<UpdateStats>> {
+    let metrics_path = dir.join(METRICS_FILE);
+    let mut metrics = metrics_upto(&metrics_path, ppo.update);
+    write_atomic(&metrics_path, metrics.as_bytes())?;
+    let mut all = Vec::new();
+    while ppo.global_step < total_steps {
+        let ro = ppo.collect(venv)?;
+        let stats = ppo.update(&ro, total_steps, None).with_context(|| {
+            format!(
+                "training stopped; the last good checkpoint (update {}) is kept in {}",
+                ppo.update,
+                dir.display()
+            )
+        })?;
+        ppo.save(dir, task.clone())?;
+        metrics.push_str(&metrics_row(&stats));
+        metrics.push('\n');
+        write_atomic(&metrics_path, metrics.as_bytes())?;
+        on_update(&stats);
+        all.push(stats);
+    }
+    Ok(all)
+}
+
+fn faucet_venv(
+    suite: Arc<FaucetSuite>,
+    task: &TaskConfig,
+    n: usize,
+    variations: Vec<usize>,
+    seed: u64,
+) -> Result<VecEnv<TurnFaucet>> {
+    let envs = (0..n).map(|_| TurnFaucet::new(suite.clone(), task.clone())).collect();
+    Ok(VecEnv::new(envs, variations, seed)?)
+}
+
+pub fn run_train(args: &TrainArgs) -> Result<()> {
+    let mut cfg = match &args.config {
+        Some(p) => TrainConfig::load(p, args.env)?,
+        None => TrainConfig::for_env(args.env),
+    };
+    let total = args.steps.unwrap_or(if args.env == EnvName::Pendulum { 200_000 } else { 3_000_000 });
+    let dir = &args.out;
+    let config_path = dir.join("config.toml");
+    if args.resume {
+        let saved = std::fs::read_to_string(&config_path)
+            .with_context(|| format!("--resume: no run in {}", dir.display()))?;
+        let saved: TrainConfig =
+            toml::from_str(&saved).with_context(|| format!("{}: unreadable", config_path.display()))?;
+        if args.config.is_some() && saved != cfg {
+            bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
+        }
+        cfg = saved;
+    } else if dir.join(gsl_rl::checkpoint::SIDECAR_FILE).exists() {
+        bail!("{} already holds a run; pass --resume to continue it or choose another --out", dir.display());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    write_atomic(&config_path, toml::to_string_pretty(&cfg)?.as_bytes())?;
+    let task_json = serde_json::json!({"env": args.env, "variations": args.variations, "objects": args.suite.objects, "suite_size": args.suite.suite_size, "suite_seed": args.suite.suite_seed});
+    let quiet = args.quiet || args.json;
+    let log = |s: &UpdateStats| {
+        if !quiet {
+            let sr = s.success_rate.map_or(String::new(), |r| format!(" success {:.1}%", 100.0 * r));
+            eprintln!(
+                "update {:>4}  steps {:>8}  return {:>9}{sr}  kl {:.4}  epochs {:>2}  {:.0} samples/s",
+                s.update,
+                s.steps,
+                s.mean_return.map_or("-".into(), |r| format!("{r:.2}")),
+                s.approx_kl,
+                s.epochs_run,
+                s.samples_per_second
+            );
+        }
+    };
+    let stats = match args.env {
+        EnvName::Pendulum => {
+            let mut venv =
+                VecEnv::new((0..cfg.ppo.num_envs).map(|_| Pendulum::new()).collect(), vec![0], args.seed)?;
+            let mut ppo = start(args, &cfg, 3, 1, 2.0)?;
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, log)?
+        }
+        EnvName::Faucet => {
+            let suite = Arc::new(args.suite.load()?);
+            let variations = select(&suite, &args.variations)?;
+            let mut venv = faucet_venv(suite, &cfg.task, cfg.ppo.num_envs, variations, args.seed)?;
+            let mut ppo = start(args, &cfg, venv.obs_dim(), venv.action_dim(), 1.0)?;
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, log)?
+        }
+    };
+    let (ppo, _) = Ppo::load(dir)?;
+    // The last update's numbers (or the checkpoint's, if nothing was left to do).
+    let last = stats.last();
+    let summary = TrainSummary {
+        steps: ppo.global_step,
+        updates: ppo.update,
+        mean_return: last.and_then(|s| s.mean_return),
+        success_rate: if args.env == EnvName::Faucet { last.and_then(|s| s.success_rate) } else { None },
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        let sr = summary.success_rate.map_or(String::new(), |r| format!(", success rate {:.1}%", 100.0 * r));
+        println!(
+            "trained {} steps ({} updates): mean return {}{sr}",
+            summary.steps,
+            summary.updates,
+            summary.mean_return.map_or("-".into(), |r| format!("{r:.2}"))
+        );
+    }
+    Ok(())
+}
+
+fn start(args: &TrainArgs, cfg: &TrainConfig, obs: usize, act: usize, bound: f32) -> Result<Ppo> {
+    if args.resume {
+        let (ppo, _) = Ppo::load(&args.out)?;
+        ppo.check_dims(&args.out, obs, act)?;
+        if ppo.seed != args.seed {
+            bail!("{} was trained with --seed {}, not {}", args.out.display(), ppo.seed, args.seed);
+        }
+        Ok(ppo)
+    } else {
+        Ok(Ppo::new(cfg.ppo.clone(), obs, act, bound, args.seed)?)
+    }
+}
+
+fn select(suite: &FaucetSuite, variations: &Option<Vec<usize>>) -> Result<Vec<usize>> {
+    match variations {
+        None => Ok((0..suite.len()).collect()),
+        Some(v) => {
+            if let Some(&bad) = v.iter().find(|&&i| i >= suite.len()) {
+                bail!(
+                    "--variations: {bad} does not exist (the suite has {} variations, 0..{})",
+                    suite.len(),
+                    suite.len() - 1
+                );
+            }
+            if v.is_empty() {
+                bail!("--variations: empty list");
+            }
+            Ok(v.clone())
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A run directory written by `gsl train` (or a pipeline phase).
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint: PathBuf,
+    #[command(flatten)]
+    pub suite: SuiteArgs,
+    #[arg(long, value_delimiter = ',')]
+    pub variations: Option<Vec<usize>>,
+    #[arg(long, default_value_t = 100)]
+    pub episodes: u64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct VariationEval {
+    pub variation: usize,
+    pub id: String,
+    pub episodes: u64,
+    pub success_rate: f64,
+    pub mean_return: f64,
+}
+
+/// Success rate of the deterministic policy on each variation over `episodes` seeded episodes
+/// (episode e of variation v uses seed hash(seed, v, e)), variations in parallel.
+pub fn evaluate(
+    agent: &gsl_rl::Agent,
+    suite: Arc<FaucetSuite>,
+    task: &TaskConfig,
+    variations: &[usize],
+    episodes: u64,
+    seed: u64,
+) -> Result<Vec<VariationEval>> {
+    variations
+        .par_iter()
+        .map(|&v| {
+            let mut env = TurnFaucet::new(suite.clone(), task.clone());
+            let (mut ok, mut ret) = (0u64, 0.0f64);
+            for e in 0..episodes {
+                let mut obs = env.reset(seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e, v)?;
+                loop {
+                    let s = env.step(&agent.act_deterministic(&obs))?;
+                    ret += f64::from(s.reward);
+                    obs = s.obs;
+                    if s.terminated || s.truncated {
+                        ok += u64::from(s.info.success);
+                        break;
+                    }
+                }
+            }
+            let n = episodes.max(1) as f64;
+            Ok(VariationEval {
+                variation: v,
+                id: suite.variations[v].id.clone(),
+                episodes,
+                success_rate: ok as f64 / n,
+                mean_return: ret / n,
+            })
+        })
+        .collect()
+}
+
+pub fn run_eval(args: &EvalArgs) -> Result<()> {
+    let (agent, sidecar) = gsl_rl::checkpoint::load_agent(&args.checkpoint)?;
+    if sidecar.task.get("env").and_then(|e| e.as_str()) == Some("pendulum") {
+        bail!(
+            "{}: a Pendulum policy; `gsl eval` evaluates faucet policies per variation",
+            args.checkpoint.display()
+        );
+    }
+    let cfg: TrainConfig = std::fs::read_to_string(args.checkpoint.join("config.toml"))
+        .ok()
+        .and_then(|t| toml::from_str(&t).ok())
+        .unwrap_or_default();
+    let suite = Arc::new(args.suite.load()?);
+    let probe = TurnFaucet::new(suite.clone(), cfg.task.clone());
+    if (agent.obs_dim(), agent.act_dim()) != (probe.obs_dim(), probe.action_dim()) {
+        bail!(
+            "{}: policy for observations {} / actions {}, but the faucet task has {} / {}",
+            args.checkpoint.display(),
+            agent.obs_dim(),
+            agent.act_dim(),
+            probe.obs_dim(),
+            probe.action_dim()
+        );
+    }
+    let variations = select(&suite, &args.variations)?;
+    let table = evaluate(&agent, suite, &cfg.task, &variations, args.episodes, args.seed)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&table)?);
+    } else {
+        println!("{:<14} {:>9} {:>10}", "id", "success", "return");
+        for r in &table {
+            println!("{:<14} {:>8.1}% {:>10.3}", r.id, 100.0 * r.success_rate, r.mean_return);
+        }
+        let mean = table.iter().map(|r| r.success_rate).sum::<f64>() / table.len() as f64;
+        println!("mean success {:.1}% over {} variations", 100.0 * mean, table.len());
+    }
+    Ok(())
+}
