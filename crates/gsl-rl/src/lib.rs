@@ -4,9 +4,10 @@
 pub mod adam;
 pub mod agent;
 pub mod checkpoint;
+pub mod dapg;
 pub mod mlp;
 pub mod normalizer;
 pub mod ppo;
 
 pub use agent::Agent;
-pub use ppo::{DemoBatch, Ppo, PpoConfig, PpoError, Rollout, UpdateStats};
+pub use ppo::{DemoBatch, MinibatchLoss, Ppo, PpoConfig, PpoError, Rollout, UpdateStats, Workspace};

@@ -306,146 +306,43 @@ impl Ppo {
         demos: Option<&DemoBatch>,
     ) -> Result<UpdateStats, PpoError> {
         let t0 = Instant::now();
-        let (od, ad) = (self.agent.obs_dim(), self.agent.act_dim());
         let n = ro.len();
         let mb = self.cfg.minibatch_size.min(n);
         let lr = self.learning_rate(total_steps);
         let mut rng = rng_for(self.seed, self.update, 2);
         let mut idx: Vec<usize> = (0..n).collect();
-        let (ar, lr_, cr) = (self.agent.actor_range(), self.agent.log_std_range(), self.agent.critic_range());
-        let mut grads = vec![0.0f32; self.agent.params.len()];
-        let (mut pc, mut vc, mut dc) = (Cache::default(), Cache::default(), Cache::default());
-        let (mut s1, mut s2) = (Vec::new(), Vec::new());
+        let ad = self.agent.act_dim();
+        let mut demo_idx: Vec<usize> = demos.map_or(Vec::new(), |d| (0..d.actions.len() / ad).collect());
+        let mut ws = Workspace::default();
         let mut stats = UpdateStats::default();
         let (mut sum_pg, mut sum_v, mut sum_cf, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
         let mut approx_kl = 0.0f64;
-        let mut demo_idx: Vec<usize> = demos.map_or(Vec::new(), |d| (0..d.actions.len() / ad).collect());
-        let mut demo_obs = Vec::new();
         for epoch in 0..self.cfg.epochs {
             idx.shuffle(&mut rng);
             demo_idx.shuffle(&mut rng);
-            let mut demo_at = 0;
-            let mut kl_sum = 0.0f64;
-            let mut kl_n = 0usize;
+            let (mut kl_sum, mut kl_n, mut demo_at) = (0.0f64, 0usize, 0usize);
             for chunk in idx.chunks(mb) {
                 let m = chunk.len();
-                let gather = |src: &[f32], w: usize| -> Vec<f32> {
-                    chunk.iter().flat_map(|&i| src[i * w..(i + 1) * w].iter().copied()).collect()
+                let demo_rows: Vec<usize> = if demo_idx.is_empty() {
+                    Vec::new()
+                } else {
+                    (0..m).map(|k| demo_idx[(demo_at + k) % demo_idx.len()]).collect()
                 };
-                let (obs, act) = (gather(&ro.obs, od), gather(&ro.actions, ad));
-                let mut adv: Vec<f32> = chunk.iter().map(|&i| ro.advantages[i]).collect();
-                if self.cfg.norm_adv && m > 1 {
-                    let mean = adv.iter().sum::<f32>() / m as f32;
-                    let std =
-                        (adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / (m - 1) as f32).sqrt();
-                    adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
-                }
-                let params = &self.agent.params;
-                let (actor, critic) = (&self.agent.actor, &self.agent.critic);
-                rayon::join(
-                    || actor.forward(&params[ar.clone()], &obs, m, &mut pc),
-                    || critic.forward(&params[cr.clone()], &obs, m, &mut vc),
-                );
-                let log_std: Vec<f32> = self.agent.log_std().to_vec();
-                let inv_var: Vec<f32> = log_std.iter().map(|s| (-2.0 * s).exp()).collect();
-                let mut g_mean = vec![0.0f32; m * ad];
-                let mut g_logstd = vec![0.0f32; ad];
-                let (mut pg_loss, mut clipped) = (0.0f32, 0usize);
-                for (k, &i) in chunk.iter().enumerate() {
-                    let mean = &pc.output()[k * ad..(k + 1) * ad];
-                    let a = &act[k * ad..(k + 1) * ad];
-                    let logratio = self.agent.log_prob(mean, a) - ro.logp[i];
-                    let ratio = logratio.exp();
-                    kl_sum += f64::from((ratio - 1.0) - logratio);
-                    kl_n += 1;
-                    if (ratio - 1.0).abs() > self.cfg.clip_coef {
-                        clipped += 1;
-                    }
-                    let unclipped = -adv[k] * ratio;
-                    let clipped_term =
-                        -adv[k] * ratio.clamp(1.0 - self.cfg.clip_coef, 1.0 + self.cfg.clip_coef);
-                    pg_loss += unclipped.max(clipped_term);
-                    // d/dlogp of max(−A r, −A clip(r)): −A r where the unclipped term is the max.
-                    if unclipped >= clipped_term {
-                        let dl = -adv[k] * ratio / m as f32;
-                        for j in 0..ad {
-                            let diff = a[j] - mean[j];
-                            g_mean[k * ad + j] += dl * diff * inv_var[j];
-                            g_logstd[j] += dl * (diff * diff * inv_var[j] - 1.0);
-                        }
-                    }
-                }
-                pg_loss /= m as f32;
-                // Value loss: 0.5 · mean (v − R)², optionally clipped as CleanRL.
-                let mut g_v = vec![0.0f32; m];
-                let mut v_loss = 0.0f32;
-                for (k, &i) in chunk.iter().enumerate() {
-                    let v = vc.output()[k];
-                    let ret = ro.returns[i];
-                    let unclipped = (v - ret) * (v - ret);
-                    if self.cfg.clip_vloss {
-                        let vclip =
-                            ro.values[i] + (v - ro.values[i]).clamp(-self.cfg.clip_coef, self.cfg.clip_coef);
-                        let clipped_l = (vclip - ret) * (vclip - ret);
-                        v_loss += 0.5 * unclipped.max(clipped_l);
-                        if unclipped >= clipped_l {
-                            g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
-                        }
-                    } else {
-                        v_loss += 0.5 * unclipped;
-                        g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
-                    }
-                }
-                v_loss /= m as f32;
-                if !pg_loss.is_finite() || !v_loss.is_finite() {
-                    return Err(PpoError::NonFinite {
-                        update: self.update + 1,
-                        value: if pg_loss.is_finite() { v_loss } else { pg_loss },
-                    });
-                }
-                // Entropy bonus: −ent_coef · H, dH/dlog_std = 1.
-                g_logstd.iter_mut().for_each(|g| *g -= self.cfg.ent_coef);
-                grads.iter_mut().for_each(|g| *g = 0.0);
-                {
-                    let (ga, rest) = grads.split_at_mut(lr_.start);
-                    let (gl, gc) = rest.split_at_mut(ad);
-                    gl.iter_mut().zip(&g_logstd).for_each(|(g, d)| *g += d);
-                    rayon::join(
-                        || actor.backward(&params[ar.clone()], &pc, &g_mean, ga, &mut s1),
-                        || critic.backward(&params[cr.clone()], &vc, &g_v, gc, &mut s2),
-                    );
-                }
-                // DAPG: + w · mean NLL of demonstration actions under the policy.
-                if let Some(d) = demos.filter(|d| d.weight > 0.0 && !demo_idx.is_empty()) {
-                    let take: Vec<usize> = (0..m).map(|k| demo_idx[(demo_at + k) % demo_idx.len()]).collect();
-                    demo_at += m;
-                    demo_obs.clear();
-                    for &i in &take {
-                        demo_obs.extend_from_slice(&d.obs[i * od..(i + 1) * od]);
-                    }
-                    if self.cfg.normalize_obs {
-                        self.agent.obs_norm.normalize(&mut demo_obs);
-                    }
-                    actor.forward(&params[ar.clone()], &demo_obs, m, &mut dc);
-                    let mut g_dm = vec![0.0f32; m * ad];
-                    let (ga, rest) = grads.split_at_mut(lr_.start);
-                    for (k, &i) in take.iter().enumerate() {
-                        for j in 0..ad {
-                            // NLL = 0.5 z² + log σ + const; dNLL/dμ = −(a−μ)/σ², dNLL/dlogσ = 1 − z².
-                            let diff = d.actions[i * ad + j] - dc.output()[k * ad + j];
-                            g_dm[k * ad + j] = -d.weight * diff * inv_var[j] / m as f32;
-                            rest[j] += d.weight * (1.0 - diff * diff * inv_var[j]) / m as f32;
-                        }
-                    }
-                    actor.backward(&params[ar.clone()], &dc, &g_dm, ga, &mut s1);
-                }
-                clip_grad_norm(&mut grads, self.cfg.max_grad_norm);
-                self.adam.step(&mut self.agent.params, &grads, lr);
-                sum_pg += f64::from(pg_loss);
-                sum_v += f64::from(v_loss);
-                sum_cf += clipped as f64 / m as f64;
+                demo_at += m;
+                let demo = demos
+                    .filter(|d| d.weight > 0.0 && !demo_rows.is_empty())
+                    .map(|d| (d, demo_rows.as_slice()));
+                let out = self.minibatch_gradient(ro, chunk, demo, &mut ws)?;
+                clip_grad_norm(&mut ws.grads, self.cfg.max_grad_norm);
+                self.adam.step(&mut self.agent.params, &ws.grads, lr);
+                kl_sum += out.kl_sum;
+                kl_n += m;
+                sum_pg += f64::from(out.pg_loss);
+                sum_v += f64::from(out.v_loss);
+                sum_cf += out.clipped as f64 / m as f64;
                 count += 1;
             }
+            // CleanRL's early stop: the approximate KL of the epoch just done.
             approx_kl = kl_sum / kl_n.max(1) as f64;
             stats.epochs_run = epoch + 1;
             if self.cfg.target_kl.is_some_and(|t| approx_kl > f64::from(t)) {
@@ -474,6 +371,144 @@ impl Ppo {
         stats.samples_per_second = n as f64 / (ro.collect_seconds + t0.elapsed().as_secs_f64());
         Ok(stats)
     }
+
+    /// The gradient of one minibatch's loss into `ws.grads`:
+    /// clipped surrogate + vf_coef · value loss − ent_coef · entropy, plus, with demonstrations,
+    /// w · mean NLL of the demonstration actions (DAPG adds this term; it does not replace PPO's).
+    pub fn minibatch_gradient(
+        &self,
+        ro: &Rollout,
+        chunk: &[usize],
+        demo: Option<(&DemoBatch, &[usize])>,
+        ws: &mut Workspace,
+    ) -> Result<MinibatchLoss, PpoError> {
+        let (od, ad) = (self.agent.obs_dim(), self.agent.act_dim());
+        let (ar, lsr, cr) = (self.agent.actor_range(), self.agent.log_std_range(), self.agent.critic_range());
+        let m = chunk.len();
+        let gather = |src: &[f32], w: usize| -> Vec<f32> {
+            chunk.iter().flat_map(|&i| src[i * w..(i + 1) * w].iter().copied()).collect()
+        };
+        let (obs, act) = (gather(&ro.obs, od), gather(&ro.actions, ad));
+        let mut adv: Vec<f32> = chunk.iter().map(|&i| ro.advantages[i]).collect();
+        if self.cfg.norm_adv && m > 1 {
+            let mean = adv.iter().sum::<f32>() / m as f32;
+            let std = (adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / (m - 1) as f32).sqrt();
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+        }
+        let params = &self.agent.params;
+        let (actor, critic) = (&self.agent.actor, &self.agent.critic);
+        let Workspace { grads, pc, vc, dc, s1, s2, demo_obs } = ws;
+        rayon::join(
+            || actor.forward(&params[ar.clone()], &obs, m, pc),
+            || critic.forward(&params[cr.clone()], &obs, m, vc),
+        );
+        let log_std: Vec<f32> = self.agent.log_std().to_vec();
+        let inv_var: Vec<f32> = log_std.iter().map(|s| (-2.0 * s).exp()).collect();
+        let mut g_mean = vec![0.0f32; m * ad];
+        let mut g_logstd = vec![0.0f32; ad];
+        let mut out = MinibatchLoss::default();
+        for (k, &i) in chunk.iter().enumerate() {
+            let mean = &pc.output()[k * ad..(k + 1) * ad];
+            let a = &act[k * ad..(k + 1) * ad];
+            let logratio = self.agent.log_prob(mean, a) - ro.logp[i];
+            let ratio = logratio.exp();
+            out.kl_sum += f64::from((ratio - 1.0) - logratio);
+            if (ratio - 1.0).abs() > self.cfg.clip_coef {
+                out.clipped += 1;
+            }
+            let unclipped = -adv[k] * ratio;
+            let clipped = -adv[k] * ratio.clamp(1.0 - self.cfg.clip_coef, 1.0 + self.cfg.clip_coef);
+            out.pg_loss += unclipped.max(clipped);
+            // d/dlogp of max(−A r, −A clip(r)) is −A r where the unclipped term is the max, else 0.
+            if unclipped >= clipped {
+                let dl = -adv[k] * ratio / m as f32;
+                for j in 0..ad {
+                    let diff = a[j] - mean[j];
+                    g_mean[k * ad + j] += dl * diff * inv_var[j];
+                    g_logstd[j] += dl * (diff * diff * inv_var[j] - 1.0);
+                }
+            }
+        }
+        out.pg_loss /= m as f32;
+        // Value loss 0.5 · mean (v − R)², optionally clipped as CleanRL.
+        let mut g_v = vec![0.0f32; m];
+        for (k, &i) in chunk.iter().enumerate() {
+            let (v, ret) = (vc.output()[k], ro.returns[i]);
+            let unclipped = (v - ret) * (v - ret);
+            let (loss, active) = if self.cfg.clip_vloss {
+                let vclip = ro.values[i] + (v - ro.values[i]).clamp(-self.cfg.clip_coef, self.cfg.clip_coef);
+                let c = (vclip - ret) * (vclip - ret);
+                (unclipped.max(c), unclipped >= c)
+            } else {
+                (unclipped, true)
+            };
+            out.v_loss += 0.5 * loss / m as f32;
+            if active {
+                g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
+            }
+        }
+        if !out.pg_loss.is_finite() || !out.v_loss.is_finite() {
+            let value = if out.pg_loss.is_finite() { out.v_loss } else { out.pg_loss };
+            return Err(PpoError::NonFinite { update: self.update + 1, value });
+        }
+        // Entropy bonus: −ent_coef · H, and dH/dlog_std = 1.
+        g_logstd.iter_mut().for_each(|g| *g -= self.cfg.ent_coef);
+        grads.clear();
+        grads.resize(params.len(), 0.0);
+        let (ga, rest) = grads.split_at_mut(lsr.start);
+        let (gl, gc) = rest.split_at_mut(ad);
+        gl.iter_mut().zip(&g_logstd).for_each(|(g, d)| *g += d);
+        rayon::join(
+            || actor.backward(&params[ar.clone()], pc, &g_mean, ga, s1),
+            || critic.backward(&params[cr.clone()], vc, &g_v, gc, s2),
+        );
+        if let Some((d, rows)) = demo {
+            let k = rows.len();
+            demo_obs.clear();
+            for &i in rows {
+                demo_obs.extend_from_slice(&d.obs[i * od..(i + 1) * od]);
+            }
+            if self.cfg.normalize_obs {
+                self.agent.obs_norm.normalize(demo_obs);
+            }
+            actor.forward(&params[ar.clone()], demo_obs, k, dc);
+            let mut g_dm = vec![0.0f32; k * ad];
+            for (r, &i) in rows.iter().enumerate() {
+                for j in 0..ad {
+                    // NLL = ½ z² + log σ + const: dNLL/dμ = −(a − μ)/σ², dNLL/dlog σ = 1 − z².
+                    let diff = d.actions[i * ad + j] - dc.output()[r * ad + j];
+                    let z2 = diff * diff * inv_var[j];
+                    out.demo_nll += (0.5 * z2 + log_std[j] + 0.5 * crate::agent::LOG_2PI) / k as f32;
+                    g_dm[r * ad + j] = -d.weight * diff * inv_var[j] / k as f32;
+                    gl[j] += d.weight * (1.0 - z2) / k as f32;
+                }
+            }
+            actor.backward(&params[ar.clone()], dc, &g_dm, ga, s1);
+        }
+        Ok(out)
+    }
+}
+
+/// Buffers reused across minibatches.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    pub grads: Vec<f32>,
+    pc: Cache,
+    vc: Cache,
+    dc: Cache,
+    s1: Vec<f32>,
+    s2: Vec<f32>,
+    demo_obs: Vec<f32>,
+}
+
+/// Loss terms of one minibatch.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MinibatchLoss {
+    pub pg_loss: f32,
+    pub v_loss: f32,
+    pub demo_nll: f32,
+    pub kl_sum: f64,
+    pub clipped: usize,
 }
 
 fn variance(x: &[f32]) -> f64 {

@@ -1,0 +1,123 @@
+//! DAPG adds the demonstration term to PPO's loss (it does not replace it), and with expert
+//! demonstrations it learns a faucet that plain PPO does not, at the same small budget.
+
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::{Env, VecEnv};
+use gsl_rl::dapg::{expert_demos, DapgConfig, DemoSet};
+use gsl_rl::{DemoBatch, Ppo, PpoConfig, Workspace};
+use std::sync::Arc;
+
+fn suite() -> Arc<FaucetSuite> {
+    Arc::new(FaucetSuite::builtin(60, 0).unwrap())
+}
+
+fn venv(suite: &Arc<FaucetSuite>, n: usize, variation: usize) -> VecEnv<TurnFaucet> {
+    VecEnv::new(
+        (0..n).map(|_| TurnFaucet::new(suite.clone(), TaskConfig::default())).collect(),
+        vec![variation],
+        3,
+    )
+    .unwrap()
+}
+
+#[test]
+fn dapg_gradient_is_ppo_gradient_plus_weighted_demo_gradient() {
+    let suite = suite();
+    let cfg = PpoConfig {
+        num_envs: 2,
+        steps_per_collect: 200,
+        minibatch_size: 100,
+        epochs: 1,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(cfg, 22, 3, 1.0, 0).unwrap();
+    let mut v = venv(&suite, 2, 3);
+    let ro = ppo.collect(&mut v).unwrap();
+    let demos = expert_demos(&mut TurnFaucet::new(suite, TaskConfig::default()), 3, 2, 0).unwrap();
+    assert!(demos.len() > 10);
+    let chunk: Vec<usize> = (0..100).collect();
+    let rows: Vec<usize> = (0..100).map(|i| i % demos.len()).collect();
+    let grad = |w: Option<f32>| {
+        let mut ws = Workspace::default();
+        let batch = w.map(|weight| DemoBatch { obs: &demos.obs, actions: &demos.actions, weight });
+        ppo.minibatch_gradient(&ro, &chunk, batch.as_ref().map(|b| (b, rows.as_slice())), &mut ws).unwrap();
+        ws.grads
+    };
+    let (g0, g1, g2) = (grad(None), grad(Some(1.0)), grad(Some(2.0)));
+    let norm = |g: &[f32]| g.iter().map(|x| x * x).sum::<f32>().sqrt();
+    let d1: Vec<f32> = g1.iter().zip(&g0).map(|(a, b)| a - b).collect();
+    assert!(norm(&g0) > 1e-4, "the PPO part of the gradient vanished");
+    assert!(norm(&d1) > 1e-4, "the demo term contributes nothing");
+    // g(w) = g_ppo + w · g_demo: linear in w, with the PPO gradient kept as the intercept.
+    for ((a, b), d) in g2.iter().zip(&g0).zip(&d1) {
+        assert!((a - b - 2.0 * d).abs() < 1e-4 * (1.0 + d.abs()), "{a} {b} {d}");
+    }
+}
+
+fn train(suite: &Arc<FaucetSuite>, variation: usize, demos: Option<&DemoSet>, steps: u64) -> f64 {
+    let cfg = PpoConfig {
+        num_envs: 4,
+        steps_per_collect: 2000,
+        minibatch_size: 200,
+        epochs: 10,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(cfg, 22, 3, 1.0, 11).unwrap();
+    let mut v = venv(suite, 4, variation);
+    let dapg = DapgConfig { lambda0: 1.0, ..DapgConfig::default() };
+    let mut k = 0;
+    while ppo.global_step < steps {
+        let ro = ppo.collect(&mut v).unwrap();
+        let batch = demos.map(|d| DemoBatch {
+            obs: &d.obs,
+            actions: &d.actions,
+            weight: dapg.weight(k, &ro.advantages),
+        });
+        ppo.update(&ro, steps, batch.as_ref()).unwrap();
+        k += 1;
+    }
+    // Deterministic success on 10 fresh episodes.
+    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut ok = 0;
+    for e in 0..10 {
+        let mut obs = env.reset(50_000 + e, variation).unwrap();
+        loop {
+            let s = env.step(&ppo.agent.act_deterministic(&obs)).unwrap();
+            obs = s.obs;
+            if s.terminated || s.truncated {
+                ok += u32::from(s.info.success);
+                break;
+            }
+        }
+    }
+    f64::from(ok) / 10.0
+}
+
+#[test]
+fn dapg_with_expert_demos_beats_ppo_at_the_same_budget() {
+    let suite = suite();
+    let variation = 3;
+    let demos =
+        expert_demos(&mut TurnFaucet::new(suite.clone(), TaskConfig::default()), variation, 20, 1).unwrap();
+    let with = train(&suite, variation, Some(&demos), 24_000);
+    let without = train(&suite, variation, None, 24_000);
+    eprintln!("success: PPO+DAPG {with:.2}, PPO {without:.2}");
+    assert!(with > without, "DAPG {with} did not beat PPO {without}");
+    assert!(with >= 0.5, "DAPG reached only {with}");
+}
+
+#[test]
+fn demo_sets_round_trip_and_empty_is_an_error() {
+    let suite = suite();
+    let demos = expert_demos(&mut TurnFaucet::new(suite, TaskConfig::default()), 5, 3, 2).unwrap();
+    assert_eq!(demos.num_episodes(), 3);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("demos.safetensors");
+    demos.save(&p).unwrap();
+    assert_eq!(DemoSet::load(&p).unwrap(), demos);
+    let empty = dir.path().join("empty.safetensors");
+    DemoSet { obs_dim: 22, act_dim: 3, ..Default::default() }.save(&empty).unwrap();
+    assert!(DemoSet::load(&empty).unwrap_err().to_string().contains("empty"));
+    std::fs::write(&p, b"garbage").unwrap();
+    assert!(DemoSet::load(&p).is_err());
+}
