@@ -13,6 +13,16 @@ pub struct BenchArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchTarget {
+    /// One PPO minibatch step on random data (policy obs→256→256→act with log-std, value
+    /// obs→256→256→1, batch 400): forward, loss, backward, clip, Adam. Median of 200.
+    PpoStep {
+        #[arg(long, default_value_t = 40)]
+        obs_dim: usize,
+        #[arg(long, default_value_t = 8)]
+        act_dim: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// PPO on Pendulum-v1 with the paper's hyper-parameters: end-to-end samples/s, and the time
     /// of one minibatch step (policy + value forward, backward, Adam).
     Ppo {
@@ -217,8 +227,53 @@ pub fn ppo_bench(steps: u64, num_envs: usize) -> Result<PpoBench> {
     })
 }
 
+/// Median milliseconds of one minibatch step (policy + value), as `gsl bench ppo-step`.
+pub fn ppo_step_ms(obs_dim: usize, act_dim: usize) -> Result<f64> {
+    use gsl_rl::adam::clip_grad_norm;
+    use gsl_rl::{Ppo, PpoConfig, Rollout, Workspace};
+    use rand::{Rng, SeedableRng};
+    let n = 400;
+    let mut ppo = Ppo::new(PpoConfig::default(), obs_dim, act_dim, 1.0, 0)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut gauss = |k: usize| -> Vec<f32> { (0..k).map(|_| rng.random_range(-1.0f32..1.0)).collect() };
+    let ro = Rollout {
+        obs: gauss(n * obs_dim),
+        actions: gauss(n * act_dim),
+        logp: gauss(n).iter().map(|v| v - 10.0).collect(),
+        values: gauss(n),
+        advantages: gauss(n),
+        returns: gauss(n),
+        ..Default::default()
+    };
+    let chunk: Vec<usize> = (0..n).collect();
+    let mut ws = Workspace::default();
+    let mut times = Vec::new();
+    for i in 0..220 {
+        let t = Instant::now();
+        ppo.minibatch_gradient(&ro, &chunk, None, &mut ws)?;
+        clip_grad_norm(&mut ws.grads, 0.5);
+        ppo.adam.step(&mut ppo.agent.params, &ws.grads, 3e-4);
+        if i >= 20 {
+            times.push(t.elapsed().as_secs_f64());
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(1e3 * times[times.len() / 2])
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.target {
+        BenchTarget::PpoStep { obs_dim, act_dim, json } => {
+            let ms = ppo_step_ms(obs_dim, act_dim)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::json!({"obs_dim": obs_dim, "act_dim": act_dim, "batch": 400, "policy_and_value_ms": ms})
+                );
+            } else {
+                println!("one PPO minibatch step, {obs_dim}→256→256→{act_dim} policy + value, batch 400: {ms:.2} ms (median of 200)");
+            }
+        }
         BenchTarget::Ppo { steps, num_envs, json } => {
             let b = ppo_bench(steps, num_envs)?;
             if json {
