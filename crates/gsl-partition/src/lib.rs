@@ -22,6 +22,7 @@
 pub mod balanced;
 pub mod error;
 pub mod kmeans;
+pub mod metrics;
 pub mod pca;
 pub mod points;
 pub mod synthetic;

@@ -1,5 +1,5 @@
 use clap::{Parser, Subcommand};
-use gsl::commands::{bench, env, partition, train};
+use gsl::commands::{bench, env, features, partition, train};
 use std::process::ExitCode;
 
 /// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
@@ -16,6 +16,8 @@ enum Command {
     Partition(partition::PartitionArgs),
     /// The TurnFaucet suite: list, info, export, rollout.
     Env(env::EnvArgs),
+    /// Point-cloud features of every object, for `gsl partition`.
+    Features(features::FeaturesArgs),
     /// Train a policy with PPO (Pendulum or the faucet suite).
     Train(train::TrainArgs),
     /// Per-variation success rates of a trained faucet policy.
@@ -29,6 +31,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Partition(args) => partition::run(args),
         Command::Env(args) => env::run(args),
+        Command::Features(args) => features::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => train::run_eval(args),
         Command::Bench(args) => bench::run(args),

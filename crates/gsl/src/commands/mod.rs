@@ -1,4 +1,5 @@
 pub mod bench;
 pub mod env;
+pub mod features;
 pub mod partition;
 pub mod train;

@@ -1,0 +1,11 @@
+//! Point-cloud features for GSL-PCD (§5.1): surface sampling, the building blocks of
+//! PointNet++ (farthest-point sampling, ball query), and a shape-distribution descriptor.
+
+pub mod cloud;
+pub mod descriptor;
+pub mod mesh;
+
+pub use cloud::{
+    ball_query, farthest_point_sample, load_points, normalize_unit_sphere, sample_surface, Point,
+};
+pub use mesh::{GeometryError, Mesh};
