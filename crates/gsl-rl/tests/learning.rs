@@ -75,3 +75,24 @@ fn a_seeded_run_is_reproducible_bit_for_bit_on_any_thread_count() {
     assert_eq!(a, short_run(1, 5));
     assert_ne!(a, short_run(2, 6));
 }
+
+#[test]
+fn a_non_finite_loss_stops_the_update_without_touching_the_parameters() {
+    let cfg = PpoConfig {
+        num_envs: 2,
+        steps_per_collect: 400,
+        minibatch_size: 200,
+        epochs: 2,
+        ..PpoConfig::default()
+    };
+    let mut venv = pendulum_venv(2, 0);
+    let mut ppo = Ppo::new(cfg, 3, 1, 2.0, 0).unwrap();
+    let mut ro = ppo.collect(&mut venv).unwrap();
+    ro.returns[17] = f32::NAN;
+    let before = ppo.agent.params.clone();
+    let err = ppo.update(&ro, 10_000, None).unwrap_err();
+    assert!(err.to_string().contains("update 1"), "{err}");
+    assert!(err.to_string().contains("not finite"), "{err}");
+    assert_eq!(ppo.agent.params, before);
+    assert_eq!(ppo.update, 0);
+}
