@@ -4,6 +4,7 @@
 pub mod cloud;
 pub mod descriptor;
 pub mod mesh;
+pub mod pointnet2;
 
 pub use cloud::{
     ball_query, farthest_point_sample, load_points, normalize_unit_sphere, sample_surface, Point,

@@ -85,9 +85,37 @@ fn bad_requests_are_errors() {
         assert!(e.contains(needle), "{e:?} should mention {needle:?}");
     };
     check(&["features", "--out", o], "give --suite faucet or --objects DIR");
-    check(&["features", "--suite", "faucet", "--encoder", "pointnet2", "--out", o], "not in this build yet");
+    check(&["features", "--suite", "faucet", "--encoder", "pointnet2", "--out", o], "needs --weights");
     check(&["features", "--objects", dir.path().to_str().unwrap(), "--out", o], "no objects");
     std::fs::write(dir.path().join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
     check(&["features", "--objects", dir.path().to_str().unwrap(), "--out", o], "area is zero");
     assert!(!out.exists());
+}
+
+#[test]
+fn pointnet2_features_from_given_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pn.npy");
+    let w = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../gsl-pointcloud/tests/fixtures/pointnet2_weights.safetensors"
+    );
+    ok(gsl(&[
+        "features",
+        "--suite",
+        "faucet",
+        "--suite-size",
+        "6",
+        "--encoder",
+        "pointnet2",
+        "--weights",
+        w,
+        "--points",
+        "2000",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let bytes = std::fs::read(&out).unwrap();
+    let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+    assert_eq!(npy.shape(), &[6, 1024]);
 }

@@ -13,6 +13,12 @@ pub struct BenchArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchTarget {
+    /// Features of the 60 faucets, sampling (10,000 points) included: shape-hist, and PointNet++
+    /// when --weights is given (timing does not depend on the weight values).
+    Features {
+        #[arg(long, value_name = "FILE")]
+        weights: Option<std::path::PathBuf>,
+    },
     /// One PPO minibatch step on random data (policy obs→256→256→act with log-std, value
     /// obs→256→256→1, batch 400): forward, loss, backward, clip, Adam. Median of 200.
     PpoStep {
@@ -262,8 +268,40 @@ pub fn ppo_step_ms(obs_dim: usize, act_dim: usize) -> Result<f64> {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
-    match args.target {
-        BenchTarget::PpoStep { obs_dim, act_dim, json } => {
+    match &args.target {
+        BenchTarget::Features { weights } => {
+            use super::features::{compute, Encoder, Geometry};
+            let suite = gsl_env::faucet::FaucetSuite::builtin(60, 0).map_err(anyhow::Error::msg)?;
+            let objects: Vec<(String, Geometry)> = suite
+                .variations
+                .iter()
+                .map(|v| {
+                    let m = gsl_env::faucet::surface_mesh(&v.object);
+                    (
+                        v.id.clone(),
+                        Geometry::Surface(gsl_pointcloud::Mesh {
+                            vertices: m.vertices,
+                            triangles: m.triangles,
+                        }),
+                    )
+                })
+                .collect();
+            let mut runs = vec![(Encoder::ShapeHist, None)];
+            if let Some(w) = weights {
+                runs.push((Encoder::Pointnet2, Some(w.as_path())));
+            }
+            for (enc, w) in runs {
+                let t = Instant::now();
+                let f = compute(&objects, enc, w, 10_000, 0)?;
+                println!(
+                    "{enc:?}: 60 objects x 10,000 points -> {} features in {:.3} s ({} threads)",
+                    f[0].len(),
+                    t.elapsed().as_secs_f64(),
+                    rayon::current_num_threads()
+                );
+            }
+        }
+        &BenchTarget::PpoStep { obs_dim, act_dim, json } => {
             let ms = ppo_step_ms(obs_dim, act_dim)?;
             if json {
                 println!(
@@ -274,7 +312,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 println!("one PPO minibatch step, {obs_dim}→256→256→{act_dim} policy + value, batch 400: {ms:.2} ms (median of 200)");
             }
         }
-        BenchTarget::Ppo { steps, num_envs, json } => {
+        &BenchTarget::Ppo { steps, num_envs, json } => {
             let b = ppo_bench(steps, num_envs)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
@@ -290,7 +328,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 );
             }
         }
-        BenchTarget::Env { steps, json } => {
+        &BenchTarget::Env { steps, json } => {
             let rows = env_rows(steps)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
@@ -308,7 +346,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 }
             }
         }
-        BenchTarget::Partition { json, quick } => {
+        &BenchTarget::Partition { json, quick } => {
             let rows = partition_rows(quick)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 pub enum Encoder {
     /// Shape-distribution histograms (D1, D2, D3, A3) and covariance eigenvalue shares.
     ShapeHist,
-    /// PointNet++ SSG (not available yet in this build).
+    /// PointNet++ SSG (needs --weights: converted PyTorch weights; our own pre-trained ones are to come).
     Pointnet2,
 }
 
@@ -87,18 +87,26 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
     Ok(out)
 }
 
+/// Points PointNet++ reads, drawn from the sampled surface by farthest-point sampling.
+pub const POINTNET_INPUT: usize = 1024;
+
 /// Features of every object, in order (objects in parallel, each seeded by its index).
 pub fn compute(
     objects: &[(String, Geometry)],
     encoder: Encoder,
+    weights: Option<&Path>,
     points: usize,
     seed: u64,
 ) -> Result<Vec<Vec<f32>>> {
-    if encoder == Encoder::Pointnet2 {
-        bail!(
-            "--encoder pointnet2: the PointNet++ encoder is not in this build yet; use --encoder shape-hist"
-        );
-    }
+    let net = match encoder {
+        Encoder::Pointnet2 => {
+            let Some(w) = weights else {
+                bail!("--encoder pointnet2 needs --weights FILE.safetensors (converted with scripts/convert_pointnet2.py); no pre-trained weights ship yet");
+            };
+            Some(gsl_pointcloud::pointnet2::PointNet2::load(w)?)
+        }
+        Encoder::ShapeHist => None,
+    };
     if points < 16 {
         bail!("--points {points}: at least 16 points are needed");
     }
@@ -114,7 +122,18 @@ pub fn compute(
             if cloud.len() < 3 {
                 bail!("{name}: {} points, at least 3 are needed", cloud.len());
             }
-            Ok(shape_histogram(&cloud, s))
+            match &net {
+                None => Ok(shape_histogram(&cloud, s)),
+                Some(net) => {
+                    let mut cloud = cloud;
+                    gsl_pointcloud::normalize_unit_sphere(&mut cloud);
+                    let input: Vec<Point> = gsl_pointcloud::farthest_point_sample(&cloud, POINTNET_INPUT)
+                        .iter()
+                        .map(|&i| cloud[i])
+                        .collect();
+                    Ok(net.encode(&input).with_context(|| name.clone())?)
+                }
+            }
         })
         .collect()
 }
@@ -135,7 +154,7 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
         }
         (None, Some(dir)) => objects_in(dir)?,
     };
-    let feats = compute(&objects, args.encoder, args.points, args.seed)?;
+    let feats = compute(&objects, args.encoder, args.weights.as_deref(), args.points, args.seed)?;
     let (n, d) = (feats.len(), feats[0].len());
     let flat: Vec<f64> = feats.iter().flat_map(|f| f.iter().map(|&v| f64::from(v))).collect();
     let ids: Vec<String> = objects.iter().map(|(id, _)| id.clone()).collect();

@@ -1,0 +1,252 @@
+//! PointNet++ SSG encoder (Qi et al. 2017), forward pass, with the parameter names of the
+//! popular PyTorch port (yanx27/Pointnet_Pointnet2_pytorch, `pointnet2_cls_ssg`): set abstraction
+//! 512/0.2/32 [64,64,128] → 128/0.4/64 [128,128,256] → group-all [256,512,1024], each layer a 1×1
+//! convolution, batch norm (inference form) and ReLU, then a max-pool; the feature is the 1024-d
+//! output of the last layer. Sampling is deterministic: FPS from index 0, ball query in index order.
+
+use crate::cloud::{ball_query, farthest_point_sample, Point};
+use safetensors::tensor::Dtype;
+use safetensors::SafeTensors;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+const BN_EPS: f32 = 1e-5;
+
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsError {
+    #[error("{path}: cannot read weights: {message}")]
+    Read { path: PathBuf, message: String },
+    #[error("{path}: missing tensor '{name}'")]
+    Missing { path: PathBuf, name: String },
+    #[error("{path}: tensor '{name}' has shape {got:?}, expected {expected}")]
+    Shape { path: PathBuf, name: String, got: Vec<usize>, expected: String },
+}
+
+/// One 1×1 convolution with its batch norm folded in: y = relu(scale ⊙ (W x) + shift).
+#[derive(Debug, Clone)]
+struct ConvBn {
+    inp: usize,
+    out: usize,
+    w: Vec<f32>, // [out × in]
+    scale: Vec<f32>,
+    shift: Vec<f32>,
+}
+
+#[derive(Debug, Clone)]
+pub struct SetAbstraction {
+    /// `None`: group all points into one.
+    pub npoint: Option<usize>,
+    pub radius: f32,
+    pub nsample: usize,
+    layers: Vec<ConvBn>,
+}
+
+#[derive(Debug, Clone)]
+pub struct PointNet2 {
+    pub sa: Vec<SetAbstraction>,
+}
+
+/// Default sampling settings of the three layers (npoint, radius, nsample).
+pub const SSG: [(Option<usize>, f32, usize); 3] =
+    [(Some(512), 0.2, 32), (Some(128), 0.4, 64), (None, 0.0, 0)];
+
+impl ConvBn {
+    /// rows [n × inp] → [n × out], in place of `out_buf`.
+    fn forward(&self, rows: &[f32], n: usize, out_buf: &mut Vec<f32>) {
+        out_buf.clear();
+        out_buf.resize(n * self.out, 0.0);
+        // SAFETY: strides describe X [n × inp] (row-major), Wᵀ [inp × out] read from W [out × inp].
+        unsafe {
+            matrixmultiply::sgemm(
+                n,
+                self.inp,
+                self.out,
+                1.0,
+                rows.as_ptr(),
+                self.inp as isize,
+                1,
+                self.w.as_ptr(),
+                1,
+                self.inp as isize,
+                0.0,
+                out_buf.as_mut_ptr(),
+                self.out as isize,
+                1,
+            );
+        }
+        for row in out_buf.chunks_exact_mut(self.out) {
+            for ((v, s), t) in row.iter_mut().zip(&self.scale).zip(&self.shift) {
+                *v = (*v * s + t).max(0.0);
+            }
+        }
+    }
+}
+
+impl SetAbstraction {
+    /// (centres, features [S × out]) from points and their features ([N × C], or none).
+    fn forward(&self, xyz: &[Point], feats: Option<(&[f32], usize)>) -> (Vec<Point>, Vec<f32>) {
+        let c = feats.map_or(0, |f| f.1);
+        let (centres, groups): (Vec<Point>, Vec<Vec<usize>>) = match self.npoint {
+            Some(m) => {
+                let idx = farthest_point_sample(xyz, m);
+                let centres: Vec<Point> = idx.iter().map(|&i| xyz[i]).collect();
+                let groups = ball_query(xyz, &centres, self.radius, self.nsample);
+                (centres, groups)
+            }
+            None => (vec![[0.0; 3]], vec![(0..xyz.len()).collect()]),
+        };
+        let k = groups[0].len();
+        let width = 3 + c;
+        let mut rows = Vec::with_capacity(centres.len() * k * width);
+        for (centre, g) in centres.iter().zip(&groups) {
+            for &j in g {
+                let p = xyz[j];
+                // Group-all keeps absolute coordinates (its centre is the origin).
+                rows.extend_from_slice(&[p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]]);
+                if let Some((f, c)) = feats {
+                    rows.extend_from_slice(&f[j * c..(j + 1) * c]);
+                }
+            }
+        }
+        let n = centres.len() * k;
+        let (mut a, mut b) = (rows, Vec::new());
+        for layer in &self.layers {
+            layer.forward(&a, n, &mut b);
+            std::mem::swap(&mut a, &mut b);
+        }
+        let out = self.layers.last().map_or(width, |l| l.out);
+        let mut pooled = vec![f32::NEG_INFINITY; centres.len() * out];
+        for (s, chunk) in a.chunks_exact(k * out).enumerate() {
+            let dst = &mut pooled[s * out..(s + 1) * out];
+            for row in chunk.chunks_exact(out) {
+                dst.iter_mut().zip(row).for_each(|(d, v)| *d = d.max(*v));
+            }
+        }
+        (centres, pooled)
+    }
+
+    pub fn out_channels(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.out)
+    }
+}
+
+impl PointNet2 {
+    /// Loads `sa{1,2,3}.mlp_convs.{i}` and `sa{1,2,3}.mlp_bns.{i}` tensors (f32) from a
+    /// safetensors file; the classifier head, if present, is ignored. Layer widths come from the
+    /// tensors; sampling settings from metadata keys `sa{k}.npoint|radius|nsample` when given,
+    /// else the SSG defaults.
+    pub fn load(path: &Path) -> Result<PointNet2, WeightsError> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
+        let st = SafeTensors::deserialize(&bytes)
+            .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
+        let meta: HashMap<String, String> = SafeTensors::read_metadata(&bytes)
+            .ok()
+            .and_then(|(_, h)| h.metadata().clone())
+            .unwrap_or_default();
+        let get = |name: &str| -> Result<(Vec<usize>, Vec<f32>), WeightsError> {
+            let t = st
+                .tensor(name)
+                .map_err(|_| WeightsError::Missing { path: path.into(), name: name.into() })?;
+            let data: Vec<f32> = match t.dtype() {
+                Dtype::F32 => {
+                    t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
+                }
+                Dtype::F64 => t
+                    .data()
+                    .chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()) as f32)
+                    .collect(),
+                other => {
+                    return Err(WeightsError::Read {
+                        path: path.into(),
+                        message: format!("tensor '{name}' is {other:?}, expected F32"),
+                    })
+                }
+            };
+            Ok((t.shape().to_vec(), data))
+        };
+        let shape_err = |name: &str, got: Vec<usize>, expected: String| WeightsError::Shape {
+            path: path.into(),
+            name: name.into(),
+            got,
+            expected,
+        };
+        let mut sa = Vec::new();
+        let mut in_ch = 3;
+        for (k, &(npoint, radius, nsample)) in SSG.iter().enumerate() {
+            let key = |s: &str| format!("sa{}.{s}", k + 1);
+            let parse = |s: &str| meta.get(&key(s)).and_then(|v| v.parse::<f64>().ok());
+            let npoint = match parse("npoint") {
+                Some(v) if v > 0.0 => Some(v as usize),
+                Some(_) => None,
+                None => npoint,
+            };
+            let radius = parse("radius").map_or(radius, |v| v as f32);
+            let nsample = parse("nsample").map_or(nsample, |v| v as usize);
+            let mut layers = Vec::new();
+            let mut last = in_ch;
+            for i in 0.. {
+                let wname = key(&format!("mlp_convs.{i}.weight"));
+                if st.tensor(&wname).is_err() {
+                    if i == 0 {
+                        return Err(WeightsError::Missing { path: path.into(), name: wname });
+                    }
+                    break;
+                }
+                let (ws, w) = get(&wname)?;
+                if ws.len() < 2 || ws[1] != last || ws[2..].iter().any(|&d| d != 1) {
+                    return Err(shape_err(&wname, ws, format!("[out, {last}, 1, 1]")));
+                }
+                let out = ws[0];
+                let vec_of = |s: String| -> Result<Vec<f32>, WeightsError> {
+                    let (sh, v) = get(&s)?;
+                    if sh != [out] {
+                        return Err(shape_err(&s, sh, format!("[{out}]")));
+                    }
+                    Ok(v)
+                };
+                let bias = vec_of(key(&format!("mlp_convs.{i}.bias")))?;
+                let gamma = vec_of(key(&format!("mlp_bns.{i}.weight")))?;
+                let beta = vec_of(key(&format!("mlp_bns.{i}.bias")))?;
+                let mean = vec_of(key(&format!("mlp_bns.{i}.running_mean")))?;
+                let var = vec_of(key(&format!("mlp_bns.{i}.running_var")))?;
+                let scale: Vec<f32> = gamma.iter().zip(&var).map(|(g, v)| g / (v + BN_EPS).sqrt()).collect();
+                let shift: Vec<f32> = (0..out).map(|o| beta[o] + (bias[o] - mean[o]) * scale[o]).collect();
+                layers.push(ConvBn { inp: last, out, w, scale, shift });
+                last = out;
+            }
+            in_ch = last + 3;
+            sa.push(SetAbstraction { npoint, radius, nsample, layers });
+        }
+        Ok(PointNet2 { sa })
+    }
+
+    /// Fewest input points the first layer can sample from.
+    pub fn min_points(&self) -> usize {
+        self.sa.first().and_then(|s| s.npoint).unwrap_or(1)
+    }
+
+    /// The global feature of one cloud (already normalised to the unit sphere).
+    pub fn encode(&self, points: &[Point]) -> Result<Vec<f32>, crate::GeometryError> {
+        if points.len() < self.min_points() {
+            return Err(crate::GeometryError::TooFewPoints {
+                what: "PointNet++ input".into(),
+                got: points.len(),
+                need: self.min_points(),
+            });
+        }
+        let (mut xyz, mut feats, mut c) = (points.to_vec(), Vec::new(), 0usize);
+        for layer in &self.sa {
+            let (centres, f) = layer.forward(&xyz, (c > 0).then_some((feats.as_slice(), c)));
+            c = layer.out_channels();
+            xyz = centres;
+            feats = f;
+        }
+        Ok(feats)
+    }
+
+    pub fn feature_dim(&self) -> usize {
+        self.sa.last().map_or(0, |s| s.out_channels())
+    }
+}
