@@ -2,6 +2,7 @@
 //! PointNet++ (farthest-point sampling, ball query), and a shape-distribution descriptor.
 
 pub mod cloud;
+pub mod corpus;
 pub mod descriptor;
 pub mod mesh;
 pub mod pointnet2;

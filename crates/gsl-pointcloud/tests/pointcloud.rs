@@ -156,3 +156,27 @@ fn shape_histograms_are_seeded_and_tell_shapes_apart() {
     // The rod's covariance is dominated by one axis.
     assert!(b[DIM - 3] > 0.95);
 }
+
+#[test]
+fn the_pretraining_corpus_has_twelve_balanced_deterministic_classes() {
+    use gsl_pointcloud::corpus::{sample, CLASSES};
+    assert!(CLASSES.len() >= 10);
+    let mut counts = vec![0; CLASSES.len()];
+    for i in 0..48 {
+        let (c, pts) = sample(i, 1024, 7);
+        counts[c] += 1;
+        assert_eq!(pts.len(), 1024);
+        assert!(pts.iter().all(|p| p.iter().all(|v| v.is_finite())));
+        let far = pts.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).fold(0.0f32, f32::max);
+        assert!((far - 1.0).abs() < 1e-5);
+    }
+    assert!(counts.iter().all(|&c| c == 4));
+    assert_eq!(sample(5, 256, 7), sample(5, 256, 7));
+    assert_ne!(sample(5, 256, 7).1, sample(5, 256, 8).1);
+    // Classes differ in shape statistics: a sphere's points are all at radius 1, a box's are not.
+    let sphere = sample(1, 2000, 0).1;
+    let radii: Vec<f32> = sphere.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).collect();
+    let spread = radii.iter().fold(0.0f32, |m, r| m.max(1.0 - r));
+    // (the anisotropic stretch makes it an ellipsoid, so some spread is expected)
+    assert!(spread < 0.45, "sphere radii spread {spread}");
+}
