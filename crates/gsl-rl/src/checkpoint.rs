@@ -82,9 +82,10 @@ impl Ppo {
                 (name.to_string(), TensorView::new(*dt, shape.clone(), data).expect("sizes match"))
             })
             .collect();
+        // One metadata entry: safetensors writes its metadata map in hash order, so two keys would
+        // make the bytes of identical checkpoints differ from process to process.
         let meta: HashMap<String, String> =
-            [("format".to_string(), FORMAT.to_string()), ("update".to_string(), self.update.to_string())]
-                .into();
+            [("gsl".to_string(), format!("{FORMAT} update {}", self.update))].into();
         let path = dir.join(TENSORS_FILE);
         let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
@@ -121,13 +122,13 @@ impl Ppo {
         let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
-        if meta.get("format").map(String::as_str) != Some(FORMAT) {
-            return Err(corrupt(format!("not a {FORMAT} checkpoint (format {:?})", meta.get("format"))));
-        }
-        if meta.get("update") != Some(&sc.update.to_string()) {
+        let tag = meta.get("gsl").cloned().unwrap_or_default();
+        let Some(update) = tag.strip_prefix(&format!("{FORMAT} update ")) else {
+            return Err(corrupt(format!("not a {FORMAT} checkpoint (metadata {tag:?})")));
+        };
+        if update != sc.update.to_string() {
             return Err(corrupt(format!(
-                "tensors are from update {:?} but the sidecar says {}",
-                meta.get("update"),
+                "tensors are from update {update} but the sidecar says {}",
                 sc.update
             )));
         }
