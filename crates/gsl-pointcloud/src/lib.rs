@@ -6,6 +6,7 @@ pub mod corpus;
 pub mod descriptor;
 pub mod mesh;
 pub mod pointnet2;
+pub mod pretrain;
 
 pub use cloud::{
     ball_query, farthest_point_sample, load_points, normalize_unit_sphere, sample_surface, Point,

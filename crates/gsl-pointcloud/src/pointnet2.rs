@@ -44,6 +44,20 @@ pub struct SetAbstraction {
 #[derive(Debug, Clone)]
 pub struct PointNet2 {
     pub sa: Vec<SetAbstraction>,
+    /// Points the network reads, drawn from the sampled surface by FPS (metadata
+    /// `input_points`; 1,024 as the reference).
+    pub input_points: usize,
+}
+
+pub const DEFAULT_INPUT_POINTS: usize = 1024;
+
+/// Our own pre-trained weights (`gsl pretrain-encoder`, see weights/README.md), built in.
+pub const BUILTIN_WEIGHTS: &[u8] = include_bytes!("../../../weights/pointnet2_ssg_corpus.safetensors");
+
+impl PointNet2 {
+    pub fn builtin() -> PointNet2 {
+        PointNet2::from_bytes(BUILTIN_WEIGHTS, Path::new("<built-in weights>")).expect("shipped weights load")
+    }
 }
 
 /// Default sampling settings of the three layers (npoint, radius, nsample).
@@ -138,9 +152,14 @@ impl PointNet2 {
     pub fn load(path: &Path) -> Result<PointNet2, WeightsError> {
         let bytes = std::fs::read(path)
             .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
-        let st = SafeTensors::deserialize(&bytes)
+        PointNet2::from_bytes(&bytes, path)
+    }
+
+    /// As [`PointNet2::load`], from the bytes of a safetensors file (`path` names it in errors).
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<PointNet2, WeightsError> {
+        let st = SafeTensors::deserialize(bytes)
             .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
-        let meta: HashMap<String, String> = SafeTensors::read_metadata(&bytes)
+        let meta: HashMap<String, String> = SafeTensors::read_metadata(bytes)
             .ok()
             .and_then(|(_, h)| h.metadata().clone())
             .unwrap_or_default();
@@ -219,7 +238,9 @@ impl PointNet2 {
             in_ch = last + 3;
             sa.push(SetAbstraction { npoint, radius, nsample, layers });
         }
-        Ok(PointNet2 { sa })
+        let input_points =
+            meta.get("input_points").and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_INPUT_POINTS);
+        Ok(PointNet2 { sa, input_points })
     }
 
     /// Fewest input points the first layer can sample from.

@@ -1,5 +1,5 @@
 use clap::{Parser, Subcommand};
-use gsl::commands::{bench, env, features, partition, train};
+use gsl::commands::{bench, env, features, partition, pretrain, train};
 use std::process::ExitCode;
 
 /// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
@@ -18,6 +18,8 @@ enum Command {
     Env(env::EnvArgs),
     /// Point-cloud features of every object, for `gsl partition`.
     Features(features::FeaturesArgs),
+    /// Pre-train the PointNet++ encoder on the procedural shape corpus.
+    PretrainEncoder(pretrain::PretrainArgs),
     /// Train a policy with PPO (Pendulum or the faucet suite).
     Train(train::TrainArgs),
     /// Per-variation success rates of a trained faucet policy.
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
         Command::Partition(args) => partition::run(args),
         Command::Env(args) => env::run(args),
         Command::Features(args) => features::run(args),
+        Command::PretrainEncoder(args) => pretrain::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => train::run_eval(args),
         Command::Bench(args) => bench::run(args),

@@ -45,8 +45,46 @@ fn suite_features_partition_by_family_better_than_chance() {
     assert!(ari > 0.15, "ARI against the true families {ari}");
     // Same seed, same bytes.
     let again = dir.path().join("again.npy");
-    ok(gsl(&["features", "--suite", "faucet", "--out", again.to_str().unwrap()]));
+    ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", again.to_str().unwrap()]));
     assert_eq!(std::fs::read(&feats).unwrap(), std::fs::read(&again).unwrap());
+}
+
+/// The adjusted Rand index of `gsl partition` on these features against the true families.
+fn family_ari(feats: &std::path::Path, extra: &[&str]) -> f64 {
+    let mut args = vec!["partition", "--features", feats.to_str().unwrap(), "-k", "5"];
+    args.extend(extra);
+    let p: Value = serde_json::from_slice(&ok(gsl(&args)).stdout).unwrap();
+    let list: Value = serde_json::from_slice(&ok(gsl(&["env", "list", "--json"])).stdout).unwrap();
+    let fam: HashMap<String, String> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["id"].as_str().unwrap().to_string(), r["family"].as_str().unwrap().to_string()))
+        .collect();
+    let names: Vec<String> =
+        fam.values().cloned().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let truth: Vec<usize> = p["ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|id| names.iter().position(|n| n == &fam[id.as_str().unwrap()]).unwrap())
+        .collect();
+    let labels: Vec<usize> = serde_json::from_value(p["labels"].clone()).unwrap();
+    adjusted_rand_index(&labels, &truth)
+}
+
+#[test]
+fn the_pretrained_pointnet_finds_the_families_better_than_the_descriptor() {
+    let dir = tempfile::tempdir().unwrap();
+    let (pn, sh) = (dir.path().join("pn.npy"), dir.path().join("sh.npy"));
+    ok(gsl(&["features", "--suite", "faucet", "--out", pn.to_str().unwrap()])); // pointnet2 is the default
+    ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", sh.to_str().unwrap()]));
+    let (a, b) = (
+        family_ari(&pn, &["--method", "kmeans", "--no-pca"]),
+        family_ari(&sh, &["--method", "kmeans", "--no-pca"]),
+    );
+    // Measured: 0.698 vs 0.286.
+    assert!(a > 0.5 && a > b + 0.2, "PointNet++ ARI {a}, shape-hist {b}");
 }
 
 #[test]
@@ -61,8 +99,9 @@ fn objects_folders_mix_urdf_meshes_and_clouds() {
     .unwrap();
     std::fs::write(
         objs.join("cloud.xyz"),
-        (0..50)
-            .map(|i| format!("{} {} {}\n", i as f32 * 0.1, (i % 7) as f32, (i % 3) as f32))
+        // Enough points for PointNet++'s first layer (256 centres).
+        (0..400)
+            .map(|i| format!("{} {} {}\n", i as f32 * 0.01, (i % 7) as f32 * 0.1, (i % 3) as f32 * 0.2))
             .collect::<String>(),
     )
     .unwrap();
@@ -85,7 +124,6 @@ fn bad_requests_are_errors() {
         assert!(e.contains(needle), "{e:?} should mention {needle:?}");
     };
     check(&["features", "--out", o], "give --suite faucet or --objects DIR");
-    check(&["features", "--suite", "faucet", "--encoder", "pointnet2", "--out", o], "needs --weights");
     check(&["features", "--objects", dir.path().to_str().unwrap(), "--out", o], "no objects");
     std::fs::write(dir.path().join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
     check(&["features", "--objects", dir.path().to_str().unwrap(), "--out", o], "area is zero");

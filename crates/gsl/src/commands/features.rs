@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 pub enum Encoder {
     /// Shape-distribution histograms (D1, D2, D3, A3) and covariance eigenvalue shares.
     ShapeHist,
-    /// PointNet++ SSG (needs --weights: converted PyTorch weights; our own pre-trained ones are to come).
+    /// PointNet++ SSG: our weights pre-trained on the procedural corpus, or --weights FILE.
     Pointnet2,
 }
 
@@ -29,7 +29,7 @@ pub struct FeaturesArgs {
     pub suite: Option<SuiteName>,
     #[command(flatten)]
     pub objects: SuiteArgs,
-    #[arg(long, value_enum, default_value = "shape-hist")]
+    #[arg(long, value_enum, default_value = "pointnet2")]
     pub encoder: Encoder,
     /// Encoder weights (safetensors), for pointnet2.
     #[arg(long, value_name = "FILE")]
@@ -87,9 +87,6 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
     Ok(out)
 }
 
-/// Points PointNet++ reads, drawn from the sampled surface by farthest-point sampling.
-pub const POINTNET_INPUT: usize = 1024;
-
 /// Features of every object, in order (objects in parallel, each seeded by its index).
 pub fn compute(
     objects: &[(String, Geometry)],
@@ -98,14 +95,10 @@ pub fn compute(
     points: usize,
     seed: u64,
 ) -> Result<Vec<Vec<f32>>> {
-    let net = match encoder {
-        Encoder::Pointnet2 => {
-            let Some(w) = weights else {
-                bail!("--encoder pointnet2 needs --weights FILE.safetensors (converted with scripts/convert_pointnet2.py); no pre-trained weights ship yet");
-            };
-            Some(gsl_pointcloud::pointnet2::PointNet2::load(w)?)
-        }
-        Encoder::ShapeHist => None,
+    let net = match (encoder, weights) {
+        (Encoder::Pointnet2, Some(w)) => Some(gsl_pointcloud::pointnet2::PointNet2::load(w)?),
+        (Encoder::Pointnet2, None) => Some(gsl_pointcloud::pointnet2::PointNet2::builtin()),
+        (Encoder::ShapeHist, _) => None,
     };
     if points < 16 {
         bail!("--points {points}: at least 16 points are needed");
@@ -127,7 +120,7 @@ pub fn compute(
                 Some(net) => {
                     let mut cloud = cloud;
                     gsl_pointcloud::normalize_unit_sphere(&mut cloud);
-                    let input: Vec<Point> = gsl_pointcloud::farthest_point_sample(&cloud, POINTNET_INPUT)
+                    let input: Vec<Point> = gsl_pointcloud::farthest_point_sample(&cloud, net.input_points)
                         .iter()
                         .map(|&i| cloud[i])
                         .collect();

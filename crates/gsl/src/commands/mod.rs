@@ -2,4 +2,5 @@ pub mod bench;
 pub mod env;
 pub mod features;
 pub mod partition;
+pub mod pretrain;
 pub mod train;

@@ -1,0 +1,508 @@
+//! Pre-training the PointNet++ encoder on the procedural corpus (no ShapeNet here): the SSG
+//! network with a small classifier head, softmax cross-entropy, Adam, fresh corpus samples every
+//! step. Forward and backward by hand (per-point 1×1 convolutions are GEMMs; max-pool routes the
+//! gradient to its argmax; grouped features scatter their gradient back to the points they came
+//! from). Batch normalisation is not trained: the exported BN tensors are the identity, so the
+//! weights load through the same path as converted PyTorch ones.
+
+use crate::cloud::{ball_query, farthest_point_sample, Point};
+use crate::corpus::{self, CLASSES};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+use safetensors::tensor::{Dtype, TensorView};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PretrainConfig {
+    /// (npoint, radius, nsample, widths) per set-abstraction layer; npoint 0 = group all.
+    pub sa: Vec<(usize, f32, usize, Vec<usize>)>,
+    /// Hidden widths of the classifier head.
+    pub head: Vec<usize>,
+    pub input_points: usize,
+    pub batch: usize,
+    pub steps: usize,
+    pub learning_rate: f32,
+    pub seed: u64,
+    pub holdout: usize,
+}
+
+impl Default for PretrainConfig {
+    fn default() -> Self {
+        // A smaller SSG than the paper's (which is 512/0.2/32 [64,64,128] → 128/0.4/64 [128,128,256]
+        // → [256,512,1024]) so pre-training fits about 20 minutes on two cores.
+        PretrainConfig {
+            sa: vec![
+                (256, 0.2, 32, vec![32, 32, 64]),
+                (64, 0.4, 32, vec![64, 64, 128]),
+                (0, 0.0, 0, vec![128, 256, 512]),
+            ],
+            head: vec![256],
+            input_points: 512,
+            batch: 16,
+            steps: 1500,
+            learning_rate: 1e-3,
+            seed: 0,
+            holdout: 240,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Dense {
+    w: usize, // offset of [out × in]
+    b: usize,
+    inp: usize,
+    out: usize,
+}
+
+/// Parameters in one flat vector, described by layer tables.
+#[derive(Debug, Clone)]
+pub struct Net {
+    cfg: PretrainConfig,
+    sa: Vec<Vec<Dense>>,
+    head: Vec<Dense>,
+    pub params: Vec<f32>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn gemm(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    ars: usize,
+    acs: usize,
+    b: &[f32],
+    brs: usize,
+    bcs: usize,
+    beta: f32,
+    c: &mut [f32],
+) {
+    // SAFETY: callers pass slices that hold the described matrices.
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            ars as isize,
+            acs as isize,
+            b.as_ptr(),
+            brs as isize,
+            bcs as isize,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+/// X [n × in] → relu?(X Wᵀ + b) [n × out].
+fn dense_forward(p: &[f32], d: Dense, x: &[f32], n: usize, relu: bool) -> Vec<f32> {
+    let mut z = Vec::with_capacity(n * d.out);
+    for _ in 0..n {
+        z.extend_from_slice(&p[d.b..d.b + d.out]);
+    }
+    gemm(n, d.inp, d.out, x, d.inp, 1, &p[d.w..d.w + d.out * d.inp], 1, d.inp, 1.0, &mut z);
+    if relu {
+        z.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    z
+}
+
+/// Given dY (already masked by relu'), accumulates dW, db and returns dX.
+fn dense_backward(
+    p: &[f32],
+    g: &mut [f32],
+    d: Dense,
+    x: &[f32],
+    dy: &[f32],
+    n: usize,
+    need_dx: bool,
+) -> Vec<f32> {
+    // dW [out × in] += dYᵀ X
+    gemm(d.out, n, d.inp, dy, 1, d.out, x, d.inp, 1, 1.0, &mut g[d.w..d.w + d.out * d.inp]);
+    for row in dy.chunks_exact(d.out) {
+        g[d.b..d.b + d.out].iter_mut().zip(row).for_each(|(a, b)| *a += b);
+    }
+    if !need_dx {
+        return Vec::new();
+    }
+    let mut dx = vec![0.0; n * d.inp];
+    gemm(n, d.out, d.inp, dy, d.out, 1, &p[d.w..d.w + d.out * d.inp], d.inp, 1, 0.0, &mut dx);
+    dx
+}
+
+struct SaCache {
+    groups: Vec<Vec<usize>>,
+    acts: Vec<Vec<f32>>, // input rows, then each layer's output
+    argmax: Vec<usize>,  // per (centre, channel): row index of the max
+    centres: Vec<Point>,
+    rows_per_centre: usize,
+}
+
+impl Net {
+    pub fn new(cfg: PretrainConfig) -> Net {
+        let mut at = 0;
+        let mut dense = |inp: usize, out: usize| {
+            let d = Dense { w: at, b: at + inp * out, inp, out };
+            at += inp * out + out;
+            d
+        };
+        let mut sa = Vec::new();
+        let mut cin = 3;
+        for (_, _, _, widths) in &cfg.sa {
+            let mut layers = Vec::new();
+            let mut last = cin;
+            for &w in widths {
+                layers.push(dense(last, w));
+                last = w;
+            }
+            cin = last + 3;
+            sa.push(layers);
+        }
+        let mut head = Vec::new();
+        let mut last = cin - 3;
+        for &w in cfg.head.iter().chain(std::iter::once(&CLASSES.len())) {
+            head.push(dense(last, w));
+            last = w;
+        }
+        // He initialisation for ReLU layers.
+        let mut params = vec![0.0f32; at];
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xC0FFEE);
+        for d in sa.iter().flatten().chain(&head) {
+            let normal = Normal::new(0.0, (2.0 / d.inp as f32).sqrt()).expect("valid");
+            params[d.w..d.w + d.inp * d.out].iter_mut().for_each(|p| *p = normal.sample(&mut rng));
+        }
+        Net { cfg, sa, head, params }
+    }
+
+    pub fn feature_dim(&self) -> usize {
+        self.sa.last().and_then(|l| l.last()).map_or(0, |d| d.out)
+    }
+
+    fn sa_forward(&self, k: usize, xyz: &[Point], feats: Option<(&[f32], usize)>) -> (SaCache, Vec<f32>) {
+        let (npoint, radius, nsample, _) = &self.cfg.sa[k];
+        let (centres, groups) = if *npoint == 0 {
+            (vec![[0.0; 3]], vec![(0..xyz.len()).collect::<Vec<_>>()])
+        } else {
+            let idx = farthest_point_sample(xyz, *npoint);
+            let c: Vec<Point> = idx.iter().map(|&i| xyz[i]).collect();
+            let g = ball_query(xyz, &c, *radius, *nsample);
+            (c, g)
+        };
+        let kk = groups[0].len();
+        let c = feats.map_or(0, |f| f.1);
+        let mut rows = Vec::with_capacity(centres.len() * kk * (3 + c));
+        for (ce, g) in centres.iter().zip(&groups) {
+            for &j in g {
+                let p = xyz[j];
+                rows.extend_from_slice(&[p[0] - ce[0], p[1] - ce[1], p[2] - ce[2]]);
+                if let Some((f, c)) = feats {
+                    rows.extend_from_slice(&f[j * c..(j + 1) * c]);
+                }
+            }
+        }
+        let n = centres.len() * kk;
+        let mut acts = vec![rows];
+        for &d in &self.sa[k] {
+            let next = dense_forward(&self.params, d, acts.last().unwrap(), n, true);
+            acts.push(next);
+        }
+        let out = self.sa[k].last().unwrap().out;
+        let last = acts.last().unwrap();
+        let mut pooled = vec![0.0f32; centres.len() * out];
+        let mut argmax = vec![0usize; centres.len() * out];
+        for s in 0..centres.len() {
+            for ch in 0..out {
+                let (mut best, mut bi) = (f32::NEG_INFINITY, s * kk);
+                for r in s * kk..(s + 1) * kk {
+                    let v = last[r * out + ch];
+                    if v > best {
+                        best = v;
+                        bi = r;
+                    }
+                }
+                pooled[s * out + ch] = best;
+                argmax[s * out + ch] = bi;
+            }
+        }
+        (SaCache { groups, acts, argmax, centres, rows_per_centre: kk }, pooled)
+    }
+
+    /// Encoder forward (no caches kept): the global feature.
+    pub fn encode(&self, points: &[Point]) -> Vec<f32> {
+        self.forward(points).1
+    }
+
+    fn forward(&self, points: &[Point]) -> (Vec<SaCache>, Vec<f32>) {
+        let (mut xyz, mut feats, mut c) = (points.to_vec(), Vec::new(), 0usize);
+        let mut caches = Vec::new();
+        for k in 0..self.sa.len() {
+            let (cache, f) = self.sa_forward(k, &xyz, (c > 0).then_some((feats.as_slice(), c)));
+            c = self.sa[k].last().unwrap().out;
+            xyz = cache.centres.clone();
+            caches.push(cache);
+            feats = f;
+        }
+        (caches, feats)
+    }
+
+    /// Logits of the classifier for one cloud.
+    pub fn logits(&self, points: &[Point]) -> Vec<f32> {
+        let f = self.encode(points);
+        let mut x = f;
+        for (i, &d) in self.head.iter().enumerate() {
+            x = dense_forward(&self.params, d, &x, 1, i + 1 < self.head.len());
+        }
+        x
+    }
+
+    /// Loss of one labelled cloud, its gradient added into `g`; returns (loss, correct).
+    pub fn loss_and_grad(&self, points: &[Point], label: usize, g: &mut [f32]) -> (f32, bool) {
+        let (caches, feature) = self.forward(points);
+        let mut hx = vec![feature];
+        for (i, &d) in self.head.iter().enumerate() {
+            let next = dense_forward(&self.params, d, hx.last().unwrap(), 1, i + 1 < self.head.len());
+            hx.push(next);
+        }
+        let logits = hx.last().unwrap();
+        let mx = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let exps: Vec<f32> = logits.iter().map(|l| (l - mx).exp()).collect();
+        let sum: f32 = exps.iter().sum();
+        let loss = -(exps[label] / sum).ln();
+        let correct = logits
+            .iter()
+            .enumerate()
+            .fold((0, f32::NEG_INFINITY), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
+            .0
+            == label;
+        // Backward through the head.
+        let mut dy: Vec<f32> = exps.iter().map(|e| e / sum).collect();
+        dy[label] -= 1.0;
+        for i in (0..self.head.len()).rev() {
+            let d = self.head[i];
+            if i + 1 < self.head.len() {
+                dy.iter_mut().zip(&hx[i + 1]).for_each(|(g, a)| {
+                    if *a <= 0.0 {
+                        *g = 0.0
+                    }
+                });
+            }
+            dy = dense_backward(&self.params, g, d, &hx[i], &dy, 1, true);
+        }
+        // Backward through the set-abstraction layers, last first.
+        let mut d_pooled = dy; // gradient of the last SA's pooled output
+        for k in (0..self.sa.len()).rev() {
+            let cache = &caches[k];
+            let layers = &self.sa[k];
+            let out = layers.last().unwrap().out;
+            let n = cache.centres.len() * cache.rows_per_centre;
+            let mut d_act = vec![0.0f32; n * out];
+            for (i, &r) in cache.argmax.iter().enumerate() {
+                d_act[r * out + i % out] += d_pooled[i];
+            }
+            for (l, &d) in layers.iter().enumerate().rev() {
+                d_act.iter_mut().zip(&cache.acts[l + 1]).for_each(|(g, a)| {
+                    if *a <= 0.0 {
+                        *g = 0.0
+                    }
+                });
+                d_act = dense_backward(&self.params, g, d, &cache.acts[l], &d_act, n, l > 0 || k > 0);
+            }
+            if k == 0 {
+                break;
+            }
+            // Scatter the feature columns' gradient back to the previous layer's pooled outputs.
+            let c_prev = self.sa[k - 1].last().unwrap().out;
+            let width = 3 + c_prev;
+            let mut dp = vec![0.0f32; caches[k - 1].centres.len() * c_prev];
+            let mut row = 0;
+            for grp in &cache.groups {
+                for &j in grp {
+                    let src = &d_act[row * width + 3..(row + 1) * width];
+                    dp[j * c_prev..(j + 1) * c_prev].iter_mut().zip(src).for_each(|(a, b)| *a += b);
+                    row += 1;
+                }
+            }
+            d_pooled = dp;
+        }
+        (loss, correct)
+    }
+}
+
+/// Accuracy of the classifier on corpus samples [start, start + count) of `seed`.
+pub fn accuracy(net: &Net, seed: u64, start: usize, count: usize) -> f64 {
+    let ok: usize = (start..start + count)
+        .into_par_iter()
+        .map(|i| {
+            let (label, pts) = corpus::sample(i, net.cfg.input_points, seed);
+            let l = net.logits(&pts);
+            let pred = l
+                .iter()
+                .enumerate()
+                .fold((0, f32::NEG_INFINITY), |b, (i, &v)| if v > b.1 { (i, v) } else { b })
+                .0;
+            usize::from(pred == label)
+        })
+        .sum();
+    ok as f64 / count as f64
+}
+
+/// The held-out set: a seed no training step draws from.
+pub fn holdout_seed(seed: u64) -> u64 {
+    seed ^ 0x005E_ED0F_F5E7
+}
+
+/// Trains; calls `progress(step, loss, train_acc)` every 50 steps. Deterministic in the config.
+pub fn train(cfg: PretrainConfig, mut progress: impl FnMut(usize, f32, f32)) -> Net {
+    let mut net = Net::new(cfg.clone());
+    let np = net.params.len();
+    let (mut m, mut v) = (vec![0.0f32; np], vec![0.0f32; np]);
+    let (b1, b2, eps) = (0.9f32, 0.999f32, 1e-8f32);
+    let (mut run_loss, mut run_acc) = (0.0f32, 0.0f32);
+    for step in 0..cfg.steps {
+        let grads: Vec<(Vec<f32>, f32, bool)> = (0..cfg.batch)
+            .into_par_iter()
+            .map(|i| {
+                let (label, pts) = corpus::sample(step * cfg.batch + i, cfg.input_points, cfg.seed);
+                let mut g = vec![0.0f32; np];
+                let (l, ok) = net.loss_and_grad(&pts, label, &mut g);
+                (g, l, ok)
+            })
+            .collect();
+        let mut g = vec![0.0f32; np];
+        let (mut loss, mut acc) = (0.0, 0.0);
+        for (gi, l, ok) in &grads {
+            g.iter_mut().zip(gi).for_each(|(a, b)| *a += b / cfg.batch as f32);
+            loss += l / cfg.batch as f32;
+            acc += f32::from(u8::from(*ok)) / cfg.batch as f32;
+        }
+        // Cosine-decayed learning rate.
+        let lr =
+            cfg.learning_rate * 0.5 * (1.0 + (std::f32::consts::PI * step as f32 / cfg.steps as f32).cos());
+        let t = (step + 1) as i32;
+        for i in 0..np {
+            m[i] = b1 * m[i] + (1.0 - b1) * g[i];
+            v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
+            net.params[i] -= lr * (m[i] / (1.0 - b1.powi(t))) / ((v[i] / (1.0 - b2.powi(t))).sqrt() + eps);
+        }
+        run_loss = if step == 0 { loss } else { 0.95 * run_loss + 0.05 * loss };
+        run_acc = if step == 0 { acc } else { 0.95 * run_acc + 0.05 * acc };
+        if (step + 1) % 50 == 0 || step + 1 == cfg.steps {
+            progress(step + 1, run_loss, run_acc);
+        }
+    }
+    net
+}
+
+impl Net {
+    /// Reads weights written by [`save`] (encoder and head), with the training config from the
+    /// file's metadata.
+    pub fn load(path: &Path) -> Result<(Net, f64), String> {
+        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let st =
+            safetensors::SafeTensors::deserialize(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        let (_, header) = safetensors::SafeTensors::read_metadata(&bytes)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        let cfg: PretrainConfig =
+            serde_json::from_str(meta.get("training_config").ok_or("no training_config in the metadata")?)
+                .map_err(|e| format!("{}: training_config: {e}", path.display()))?;
+        let acc: f64 = meta
+            .get("heldout_accuracy")
+            .and_then(|a| a.parse().ok())
+            .ok_or("no heldout_accuracy in the metadata")?;
+        let mut net = Net::new(cfg);
+        let mut fill = |name: String, at: usize, len: usize| -> Result<(), String> {
+            let t = st.tensor(&name).map_err(|_| format!("{}: missing tensor '{name}'", path.display()))?;
+            let v: Vec<f32> =
+                t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+            if v.len() != len {
+                return Err(format!(
+                    "{}: tensor '{name}' has {} values, expected {len}",
+                    path.display(),
+                    v.len()
+                ));
+            }
+            net.params[at..at + len].copy_from_slice(&v);
+            Ok(())
+        };
+        for (k, layers) in net.sa.clone().iter().enumerate() {
+            for (i, d) in layers.iter().enumerate() {
+                fill(format!("sa{}.mlp_convs.{i}.weight", k + 1), d.w, d.out * d.inp)?;
+                fill(format!("sa{}.mlp_convs.{i}.bias", k + 1), d.b, d.out)?;
+            }
+        }
+        for (i, d) in net.head.clone().iter().enumerate() {
+            fill(format!("head.{i}.weight"), d.w, d.out * d.inp)?;
+            fill(format!("head.{i}.bias"), d.b, d.out)?;
+        }
+        Ok((net, acc))
+    }
+}
+
+/// Writes the encoder (and head) with yanx27's names; BN tensors are the identity.
+pub fn save(net: &Net, path: &Path, heldout_accuracy: f64) -> std::io::Result<()> {
+    let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+    for (k, layers) in net.sa.iter().enumerate() {
+        for (i, d) in layers.iter().enumerate() {
+            let pre = format!("sa{}.", k + 1);
+            tensors.push((
+                format!("{pre}mlp_convs.{i}.weight"),
+                vec![d.out, d.inp, 1, 1],
+                bytes(&net.params[d.w..d.w + d.out * d.inp]),
+            ));
+            tensors.push((
+                format!("{pre}mlp_convs.{i}.bias"),
+                vec![d.out],
+                bytes(&net.params[d.b..d.b + d.out]),
+            ));
+            let ones = vec![1.0f32; d.out];
+            let zeros = vec![0.0f32; d.out];
+            tensors.push((format!("{pre}mlp_bns.{i}.weight"), vec![d.out], bytes(&ones)));
+            tensors.push((format!("{pre}mlp_bns.{i}.bias"), vec![d.out], bytes(&zeros)));
+            tensors.push((format!("{pre}mlp_bns.{i}.running_mean"), vec![d.out], bytes(&zeros)));
+            // var + eps = 1 exactly, so the folded scale is 1.
+            tensors.push((
+                format!("{pre}mlp_bns.{i}.running_var"),
+                vec![d.out],
+                bytes(&vec![1.0 - 1e-5; d.out]),
+            ));
+        }
+    }
+    for (i, d) in net.head.iter().enumerate() {
+        tensors.push((
+            format!("head.{i}.weight"),
+            vec![d.out, d.inp],
+            bytes(&net.params[d.w..d.w + d.out * d.inp]),
+        ));
+        tensors.push((format!("head.{i}.bias"), vec![d.out], bytes(&net.params[d.b..d.b + d.out])));
+    }
+    let views: Vec<(String, TensorView)> = tensors
+        .iter()
+        .map(|(n, s, d)| (n.clone(), TensorView::new(Dtype::F32, s.clone(), d).expect("shape")))
+        .collect();
+    let mut meta: HashMap<String, String> = HashMap::new();
+    for (k, (np, r, ns, _)) in net.cfg.sa.iter().enumerate() {
+        meta.insert(format!("sa{}.npoint", k + 1), np.to_string());
+        meta.insert(format!("sa{}.radius", k + 1), r.to_string());
+        meta.insert(format!("sa{}.nsample", k + 1), ns.to_string());
+    }
+    meta.insert("training_config".into(), serde_json::to_string(&net.cfg).expect("serialisable"));
+    meta.insert("classes".into(), CLASSES.join(","));
+    meta.insert("heldout_accuracy".into(), format!("{heldout_accuracy:.4}"));
+    meta.insert("input_points".into(), net.cfg.input_points.to_string());
+    let data = safetensors::serialize(views, &Some(meta)).map_err(std::io::Error::other)?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, data)?;
+    std::fs::rename(&tmp, path)
+}
