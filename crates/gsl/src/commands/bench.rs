@@ -286,15 +286,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     )
                 })
                 .collect();
-            let mut runs = vec![(Encoder::ShapeHist, None)];
+            let mut runs = vec![
+                ("shape-hist", Encoder::ShapeHist, None),
+                ("pointnet2 (built-in weights)", Encoder::Pointnet2, None),
+            ];
             if let Some(w) = weights {
-                runs.push((Encoder::Pointnet2, Some(w.as_path())));
+                runs.push(("pointnet2 (--weights)", Encoder::Pointnet2, Some(w.as_path())));
             }
-            for (enc, w) in runs {
+            for (name, enc, w) in runs {
                 let t = Instant::now();
                 let f = compute(&objects, enc, w, 10_000, 0)?;
                 println!(
-                    "{enc:?}: 60 objects x 10,000 points -> {} features in {:.3} s ({} threads)",
+                    "{name}: 60 objects x 10,000 points -> {} features in {:.3} s, sampling included ({} threads)",
                     f[0].len(),
                     t.elapsed().as_secs_f64(),
                     rayon::current_num_threads()
