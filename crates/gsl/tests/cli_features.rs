@@ -20,28 +20,8 @@ fn suite_features_partition_by_family_better_than_chance() {
     let feats = dir.path().join("feats.npy");
     ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", feats.to_str().unwrap()]));
     assert!(dir.path().join("feats.ids.csv").exists());
-    let p: Value = serde_json::from_slice(
-        &ok(gsl(&["partition", "--features", feats.to_str().unwrap(), "-k", "5"])).stdout,
-    )
-    .unwrap();
-    let list: Value = serde_json::from_slice(&ok(gsl(&["env", "list", "--json"])).stdout).unwrap();
-    let fam: HashMap<String, String> = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| (r["id"].as_str().unwrap().to_string(), r["family"].as_str().unwrap().to_string()))
-        .collect();
-    let names: Vec<String> =
-        fam.values().cloned().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let truth: Vec<usize> = p["ids"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|id| names.iter().position(|n| n == &fam[id.as_str().unwrap()]).unwrap())
-        .collect();
-    let labels: Vec<usize> = serde_json::from_value(p["labels"].clone()).unwrap();
-    let ari = adjusted_rand_index(&labels, &truth);
-    // Measured 0.245 with the shape-distribution descriptor; random features give about 0.
+    let ari = family_ari(&feats, &[]); // balanced-greedy, PCA 2: the defaults
+                                       // Measured 0.245 with the shape-distribution descriptor; random features give about 0.
     assert!(ari > 0.15, "ARI against the true families {ari}");
     // Same seed, same bytes.
     let again = dir.path().join("again.npy");
