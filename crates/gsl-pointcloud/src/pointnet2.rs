@@ -69,25 +69,8 @@ impl ConvBn {
     fn forward(&self, rows: &[f32], n: usize, out_buf: &mut Vec<f32>) {
         out_buf.clear();
         out_buf.resize(n * self.out, 0.0);
-        // SAFETY: strides describe X [n × inp] (row-major), Wᵀ [inp × out] read from W [out × inp].
-        unsafe {
-            matrixmultiply::sgemm(
-                n,
-                self.inp,
-                self.out,
-                1.0,
-                rows.as_ptr(),
-                self.inp as isize,
-                1,
-                self.w.as_ptr(),
-                1,
-                self.inp as isize,
-                0.0,
-                out_buf.as_mut_ptr(),
-                self.out as isize,
-                1,
-            );
-        }
+        // X [n × inp] (row-major) times Wᵀ [inp × out], read from W [out × inp].
+        crate::pretrain::gemm(n, self.inp, self.out, rows, self.inp, 1, &self.w, 1, self.inp, 0.0, out_buf);
         for row in out_buf.chunks_exact_mut(self.out) {
             for ((v, s), t) in row.iter_mut().zip(&self.scale).zip(&self.shift) {
                 *v = (*v * s + t).max(0.0);

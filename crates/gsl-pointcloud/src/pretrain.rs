@@ -69,8 +69,9 @@ pub struct Net {
     pub params: Vec<f32>,
 }
 
+/// C [m × n] = A·B + beta·C with explicit strides (row-major C); shared by inference and training.
 #[allow(clippy::too_many_arguments)]
-fn gemm(
+pub(crate) fn gemm(
     m: usize,
     k: usize,
     n: usize,

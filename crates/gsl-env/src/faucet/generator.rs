@@ -216,11 +216,9 @@ impl Builder {
         x
     }
     fn sign(&mut self, name: &str) -> f32 {
-        if self.coin(name, 0.5) {
-            1.0
-        } else {
-            -1.0
-        }
+        let s = if self.coin(name, 0.5) { 1.0 } else { -1.0 };
+        self.params.insert(name.into(), s); // record ±1, not the coin's 1/0
+        s
     }
 
     fn body_link(&mut self, name: &str, shapes: Vec<Shape>) {

@@ -5,7 +5,7 @@ use crate::fsio::write_atomic;
 use anyhow::{Context, Result};
 use gsl_partition::{partition, Method, PartitionConfig, PartitionError};
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct PartitionArgs {
@@ -119,10 +119,4 @@ pub fn run(args: &PartitionArgs) -> Result<()> {
         None => print!("{json}"),
     }
     Ok(())
-}
-
-/// Convenience for the pipeline and tests: load, partition, return the report.
-pub fn partition_file(path: &Path, cfg: &PartitionConfig) -> Result<PartitionReport> {
-    let table = feature_file::load(path)?;
-    partition_table(&table, cfg).with_context(|| path.display().to_string())
 }
