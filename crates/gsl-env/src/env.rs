@@ -30,6 +30,7 @@ pub struct Step {
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepInfo {
+    /// The episode has succeeded (at this or an earlier step).
     pub success: bool,
     pub variation: usize,
 }

@@ -1,6 +1,8 @@
 //! PPO checkpoints: weights, optimiser state and observation statistics in safetensors, the
-//! run's bookkeeping (config, sizes, counters) in a JSON sidecar. Both are written to temporary
-//! files and renamed, tensors first, so a kill leaves the previous checkpoint usable.
+//! run's bookkeeping (config, sizes, counters) as JSON in the safetensors metadata, so one
+//! file written to a temporary name and renamed is the whole checkpoint: a kill at any moment
+//! leaves the old or the new one. `checkpoint.json` beside it is a readable copy of the
+//! bookkeeping, written after; loading never depends on it.
 
 use crate::adam::Adam;
 use crate::agent::Agent;
@@ -14,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 pub const TENSORS_FILE: &str = "checkpoint.safetensors";
 pub const SIDECAR_FILE: &str = "checkpoint.json";
-const FORMAT: &str = "gsl-ppo-1";
+const FORMAT: &str = "gsl-ppo-2";
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -82,14 +84,6 @@ impl Ppo {
                 (name.to_string(), TensorView::new(*dt, shape.clone(), data).expect("sizes match"))
             })
             .collect();
-        // One metadata entry: safetensors writes its metadata map in hash order, so two keys would
-        // make the bytes of identical checkpoints differ from process to process.
-        let meta: HashMap<String, String> =
-            [("gsl".to_string(), format!("{FORMAT} update {}", self.update))].into();
-        let path = dir.join(TENSORS_FILE);
-        let bytes = safetensors::serialize(views, &Some(meta))
-            .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
-        write_atomic(&path, &bytes)?;
         let sidecar = Sidecar {
             format: FORMAT.into(),
             config: self.cfg.clone(),
@@ -102,20 +96,21 @@ impl Ppo {
             adam_t: self.adam.t,
             task,
         };
-        write_atomic(
-            &dir.join(SIDECAR_FILE),
-            serde_json::to_string_pretty(&sidecar).expect("serialisable").as_bytes(),
-        )
+        let json = serde_json::to_string_pretty(&sidecar).expect("serialisable");
+        // One metadata entry: safetensors writes its metadata map in hash order, so two keys would
+        // make the bytes of identical checkpoints differ from process to process.
+        let meta: HashMap<String, String> = [("gsl".to_string(), json.clone())].into();
+        let path = dir.join(TENSORS_FILE);
+        let bytes = safetensors::serialize(views, &Some(meta))
+            .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
+        write_atomic(&path, &bytes)?;
+        write_atomic(&dir.join(SIDECAR_FILE), json.as_bytes())
     }
 
     /// Reads a checkpoint written by [`Ppo::save`], checking every tensor's presence and shape.
     pub fn load(dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
-        let sc_path = dir.join(SIDECAR_FILE);
-        let text = std::fs::read_to_string(&sc_path)
-            .map_err(|error| CheckpointError::Missing { path: sc_path.clone(), error })?;
-        let sc: Sidecar = serde_json::from_str(&text)
-            .map_err(|e| CheckpointError::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
         let path = dir.join(TENSORS_FILE);
+        let sc_path = path.clone();
         let corrupt = |message: String| CheckpointError::Corrupt { path: path.clone(), message };
         let bytes =
             std::fs::read(&path).map_err(|error| CheckpointError::Missing { path: path.clone(), error })?;
@@ -123,15 +118,24 @@ impl Ppo {
         let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
         let tag = meta.get("gsl").cloned().unwrap_or_default();
-        let Some(update) = tag.strip_prefix(&format!("{FORMAT} update ")) else {
-            return Err(corrupt(format!("not a {FORMAT} checkpoint (metadata {tag:?})")));
+        let sc: Sidecar = match serde_json::from_str::<Sidecar>(&tag) {
+            Ok(sc) if sc.format == FORMAT => sc,
+            // gsl-ppo-1 kept the bookkeeping in the sidecar only, the update number in the tensors.
+            _ if tag.starts_with("gsl-ppo-1 update ") => {
+                let sc_path = dir.join(SIDECAR_FILE);
+                let text = std::fs::read_to_string(&sc_path)
+                    .map_err(|error| CheckpointError::Missing { path: sc_path.clone(), error })?;
+                let sc: Sidecar = serde_json::from_str(&text).map_err(|e| CheckpointError::Corrupt {
+                    path: sc_path.clone(),
+                    message: e.to_string(),
+                })?;
+                if tag != format!("gsl-ppo-1 update {}", sc.update) {
+                    return Err(corrupt(format!("tensors ({tag}) and {} disagree", sc_path.display())));
+                }
+                sc
+            }
+            _ => return Err(corrupt(format!("not a {FORMAT} checkpoint (no gsl metadata)"))),
         };
-        if update != sc.update.to_string() {
-            return Err(corrupt(format!(
-                "tensors are from update {update} but the sidecar says {}",
-                sc.update
-            )));
-        }
         let mut ppo = Ppo::new(sc.config.clone(), sc.obs_dim, sc.act_dim, sc.action_bound, sc.seed)
             .map_err(|e| CheckpointError::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
         let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> Result<Vec<u8>, CheckpointError> {

@@ -181,7 +181,8 @@ pub fn collect_successes(
             ep.episodes.push(got as u32);
             let s = env.step(&a)?;
             obs = s.obs;
-            if s.terminated || s.truncated {
+            // An evaluation (or demo) episode ends at its first success.
+            if s.info.success || s.terminated || s.truncated {
                 if s.info.success {
                     set.extend(&ep);
                     got += 1;

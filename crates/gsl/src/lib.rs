@@ -6,3 +6,6 @@
 pub mod commands;
 pub mod feature_file;
 pub mod fsio;
+pub mod pipeline;
+pub mod report;
+pub mod training;

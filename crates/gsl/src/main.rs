@@ -1,5 +1,5 @@
 use clap::{Parser, Subcommand};
-use gsl::commands::{bench, env, features, partition, pretrain, train};
+use gsl::commands::{bench, env, features, partition, pretrain, run, train};
 use std::process::ExitCode;
 
 /// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
@@ -12,6 +12,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole GSL-PCD pipeline in a run directory (resumes an existing one).
+    Run(run::RunArgs),
+    /// Write report.md and plots for a run directory (finished or still running).
+    Report {
+        /// The run directory.
+        dir: std::path::PathBuf,
+    },
     /// Split variations into k groups by their features (random, k-means or balanced).
     Partition(partition::PartitionArgs),
     /// The TurnFaucet suite: list, info, export, rollout.
@@ -31,6 +38,10 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Report { dir } => {
+            gsl::report::write(dir).map(|_| println!("wrote {}", dir.join("report.md").display()))
+        }
         Command::Partition(args) => partition::run(args),
         Command::Env(args) => env::run(args),
         Command::Features(args) => features::run(args),

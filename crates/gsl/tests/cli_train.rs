@@ -97,7 +97,7 @@ fn bad_input_is_a_clear_error() {
     let d = dir.path();
     err(
         gsl(&["eval", "--checkpoint", p(&d.join("nothing")), "--episodes", "1"]),
-        &["checkpoint.json", "no checkpoint"],
+        &["checkpoint.safetensors", "no checkpoint"],
     );
     std::fs::write(d.join("bad.toml"), "[ppo]\nlearnin_rate = 0.1\n").unwrap();
     err(

@@ -151,6 +151,12 @@ pub struct TaskConfig {
     pub effector_noise: f32,
     /// Fraction of the joint range the target angle lies at.
     pub target_fraction: f32,
+    /// End the episode when the handle reaches the target. Off by default, as ManiSkill2-Learn
+    /// trains TurnFaucet (`ignore_dones=True`): with the success reward paid once and the
+    /// episode over, hovering just short of the target earns more (≈0.4 a step for the rest of
+    /// the episode) than succeeding, and PPO learns to hover. Episode success is sticky either
+    /// way: `info.success` says whether the target has been reached at any step so far.
+    pub terminate_on_success: bool,
 }
 
 impl Default for TaskConfig {
@@ -166,6 +172,7 @@ impl Default for TaskConfig {
             effector_start: [0.0, -0.22, 0.24],
             effector_noise: 0.02,
             target_fraction: 0.9,
+            terminate_on_success: false,
         }
     }
 }
@@ -210,6 +217,7 @@ struct Episode {
     steps: usize,
     last_angle_diff: f32,
     object_top: f32,
+    succeeded: bool,
 }
 
 /// The TurnFaucet environment over a suite.
@@ -357,14 +365,20 @@ impl Env for TurnFaucet {
             lower: jp.lower,
             steps: 0,
             last_angle_diff: target_angle - jp.lower,
+            succeeded: false,
         });
         Ok(self.observe())
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
         check_action(action, 3)?;
-        let (scale, substeps, max_steps, mode) =
-            (self.config.action_scale, self.config.substeps, self.config.max_steps, self.config.reward);
+        let (scale, substeps, max_steps, mode, terminate) = (
+            self.config.action_scale,
+            self.config.substeps,
+            self.config.max_steps,
+            self.config.reward,
+            self.config.terminate_on_success,
+        );
         let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
         let a = Vector::new(action[0], action[1], action[2]).clamp(Vector::splat(-1.0), Vector::splat(1.0));
         let (ee, _) = ep.scene.effector_state();
@@ -375,7 +389,9 @@ impl Env for TurnFaucet {
         ep.steps += 1;
         let (angle, _) = ep.scene.joint_state(ep.handle.joint);
         let angle_diff = ep.target_angle - angle;
+        // The reward follows the current state (ManiSkill's); success is sticky.
         let success = angle_diff < 0.0;
+        ep.succeeded |= success;
         let reward = match mode {
             RewardMode::Sparse => f32::from(u8::from(success)),
             RewardMode::Dense if success => 1.0,
@@ -390,14 +406,15 @@ impl Env for TurnFaucet {
             }
         };
         ep.last_angle_diff = angle_diff;
-        let truncated = !success && ep.steps >= max_steps;
-        let variation = ep.variation;
+        let terminated = terminate && success;
+        let truncated = !terminated && ep.steps >= max_steps;
+        let (variation, succeeded) = (ep.variation, ep.succeeded);
         Ok(Step {
             obs: self.observe(),
             reward,
-            terminated: success,
+            terminated,
             truncated,
-            info: StepInfo { success, variation },
+            info: StepInfo { success: succeeded, variation },
         })
     }
 }

@@ -139,7 +139,8 @@ pub fn rollout(
             let s = env.step(&action)?;
             total_return += f64::from(s.reward);
             total_len += 1;
-            if s.terminated || s.truncated {
+            // An evaluation (or demo) episode ends at its first success.
+            if s.info.success || s.terminated || s.truncated {
                 successes += u64::from(s.info.success);
                 break;
             }

@@ -3,4 +3,5 @@ pub mod env;
 pub mod features;
 pub mod partition;
 pub mod pretrain;
+pub mod run;
 pub mod train;

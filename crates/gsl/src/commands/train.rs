@@ -3,12 +3,12 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
+use crate::training::{evaluate, train_loop};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::pendulum::Pendulum;
 use gsl_env::{Env, VecEnv};
 use gsl_rl::{Ppo, PpoConfig, UpdateStats};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -96,84 +96,12 @@ pub struct TrainArgs {
     pub quiet: bool,
 }
 
-pub const METRICS_FILE: &str = "metrics.csv";
-const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
-
-fn metrics_row(s: &UpdateStats) -> String {
-    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.update,
-        s.steps,
-        s.episodes,
-        opt(s.mean_return),
-        opt(s.success_rate),
-        s.pg_loss,
-        s.v_loss,
-        s.entropy,
-        s.approx_kl,
-        s.clip_frac,
-        s.explained_variance,
-        s.epochs_run,
-        s.learning_rate,
-        s.samples_per_second
-    )
-}
-
-/// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
-/// its checkpoint), as one string.
-fn metrics_upto(path: &Path, upto: u64) -> String {
-    let mut out = format!("{METRICS_HEADER}\n");
-    if let Ok(text) = std::fs::read_to_string(path) {
-        for line in text.lines().skip(1) {
-            if line.split(',').next().and_then(|u| u.parse::<u64>().ok()).is_some_and(|u| u <= upto) {
-                out.push_str(line);
-                out.push('\n');
-            }
-        }
-    }
-    out
-}
-
 #[derive(Debug, Serialize)]
 pub struct TrainSummary {
     pub steps: u64,
     pub updates: u64,
     pub mean_return: Option<f64>,
     pub success_rate: Option<f64>,
-}
-
-/// The loop every trainer in gsl runs: collect, update, checkpoint, log, until `total_steps`.
-/// A checkpoint is written after every update, so a kill loses at most the update in flight.
-pub fn train_loop<E: Env + Send>(
-    ppo: &mut Ppo,
-    venv: &mut VecEnv<E>,
-    total_steps: u64,
-    dir: &Path,
-    task: &serde_json::Value,
-    mut on_update: impl FnMut(&UpdateStats),
-) -> Result<Vec<UpdateStats>> {
-    let metrics_path = dir.join(METRICS_FILE);
-    let mut metrics = metrics_upto(&metrics_path, ppo.update);
-    write_atomic(&metrics_path, metrics.as_bytes())?;
-    let mut all = Vec::new();
-    while ppo.global_step < total_steps {
-        let ro = ppo.collect(venv)?;
-        let stats = ppo.update(&ro, total_steps, None).with_context(|| {
-            format!(
-                "training stopped; the last good checkpoint (update {}) is kept in {}",
-                ppo.update,
-                dir.display()
-            )
-        })?;
-        ppo.save(dir, task.clone())?;
-        metrics.push_str(&metrics_row(&stats));
-        metrics.push('\n');
-        write_atomic(&metrics_path, metrics.as_bytes())?;
-        on_update(&stats);
-        all.push(stats);
-    }
-    Ok(all)
 }
 
 fn faucet_venv(
@@ -204,7 +132,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
         }
         cfg = saved;
-    } else if dir.join(gsl_rl::checkpoint::SIDECAR_FILE).exists() {
+    } else if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
         bail!("{} already holds a run; pass --resume to continue it or choose another --out", dir.display());
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -230,14 +158,14 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             let mut venv =
                 VecEnv::new((0..cfg.ppo.num_envs).map(|_| Pendulum::new()).collect(), vec![0], args.seed)?;
             let mut ppo = start(args, &cfg, 3, 1, 2.0)?;
-            train_loop(&mut ppo, &mut venv, total, dir, &task_json, log)?
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, None, None, log)?
         }
         EnvName::Faucet => {
             let suite = Arc::new(args.suite.load()?);
             let variations = select(&suite, &args.variations)?;
             let mut venv = faucet_venv(suite, &cfg.task, cfg.ppo.num_envs, variations, args.seed)?;
             let mut ppo = start(args, &cfg, venv.obs_dim(), venv.action_dim(), 1.0)?;
-            train_loop(&mut ppo, &mut venv, total, dir, &task_json, log)?
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, None, None, log)?
         }
     };
     let (ppo, _) = Ppo::load(dir)?;
@@ -310,54 +238,6 @@ pub struct EvalArgs {
     pub seed: u64,
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct VariationEval {
-    pub variation: usize,
-    pub id: String,
-    pub episodes: u64,
-    pub success_rate: f64,
-    pub mean_return: f64,
-}
-
-/// Success rate of the deterministic policy on each variation over `episodes` seeded episodes
-/// (episode e of variation v uses seed hash(seed, v, e)), variations in parallel.
-pub fn evaluate(
-    agent: &gsl_rl::Agent,
-    suite: Arc<FaucetSuite>,
-    task: &TaskConfig,
-    variations: &[usize],
-    episodes: u64,
-    seed: u64,
-) -> Result<Vec<VariationEval>> {
-    variations
-        .par_iter()
-        .map(|&v| {
-            let mut env = TurnFaucet::new(suite.clone(), task.clone());
-            let (mut ok, mut ret) = (0u64, 0.0f64);
-            for e in 0..episodes {
-                let mut obs = env.reset(seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e, v)?;
-                loop {
-                    let s = env.step(&agent.act_deterministic(&obs))?;
-                    ret += f64::from(s.reward);
-                    obs = s.obs;
-                    if s.terminated || s.truncated {
-                        ok += u64::from(s.info.success);
-                        break;
-                    }
-                }
-            }
-            let n = episodes.max(1) as f64;
-            Ok(VariationEval {
-                variation: v,
-                id: suite.variations[v].id.clone(),
-                episodes,
-                success_rate: ok as f64 / n,
-                mean_return: ret / n,
-            })
-        })
-        .collect()
 }
 
 pub fn run_eval(args: &EvalArgs) -> Result<()> {

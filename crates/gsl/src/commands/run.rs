@@ -1,0 +1,114 @@
+//! `gsl run`: the whole GSL-PCD pipeline in a run directory, resumable at any point.
+
+use crate::pipeline::config::{Preset, RunConfig};
+use crate::pipeline::progress::Progress;
+use crate::pipeline::{Run, RunSummary};
+use anyhow::Result;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Built-in starting point (a new run defaults to quick).
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+    /// Run directory (default: runs/<preset>). An existing one is resumed.
+    #[arg(long, value_name = "DIR")]
+    pub run_dir: Option<PathBuf>,
+    /// TOML over the preset; see `gsl run --print-config` for every key.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Root seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Specialists trained at once (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Print the resolved config and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl RunArgs {
+    /// The config these flags ask for, or None when they ask for none (resume as saved).
+    pub fn requested(&self) -> Result<Option<RunConfig>> {
+        if self.preset.is_none() && self.config.is_none() && self.seed.is_none() {
+            return Ok(None);
+        }
+        let base = RunConfig::preset(self.preset.unwrap_or(Preset::Quick));
+        let mut cfg = match &self.config {
+            Some(p) => RunConfig::load_over(base, p)?,
+            None => base,
+        };
+        if let Some(s) = self.seed {
+            cfg.seed = s;
+        }
+        Ok(Some(cfg))
+    }
+
+    pub fn dir(&self) -> PathBuf {
+        self.run_dir.clone().unwrap_or_else(|| {
+            let preset = match self.preset.unwrap_or(Preset::Quick) {
+                Preset::Quick => "quick",
+                Preset::Paper => "paper",
+            };
+            PathBuf::from("runs").join(preset)
+        })
+    }
+}
+
+pub fn run(args: &RunArgs) -> Result<()> {
+    let requested = args.requested()?;
+    if args.print_config {
+        print!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml());
+        return Ok(());
+    }
+    let dir = args.dir();
+    let mut run = Run::open(&dir, requested, Progress::new(args.quiet || args.json))?;
+    if let Some(j) = args.jobs {
+        run.cfg.executor.jobs = j;
+    }
+    let t0 = std::time::Instant::now();
+    let summary = run.execute()?;
+    crate::report::write(&dir)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_summary(&summary);
+        println!(
+            "run directory {} ({:.0} s); report in {}",
+            dir.display(),
+            t0.elapsed().as_secs_f64(),
+            dir.join("report.md").display()
+        );
+    }
+    Ok(())
+}
+
+fn print_summary(s: &RunSummary) {
+    let pct = |x: f64| format!("{:.1}%", 100.0 * x);
+    println!(
+        "generalist: mean {} median {} over {} variations",
+        pct(s.generalist.mean),
+        pct(s.generalist.median),
+        s.generalist.count
+    );
+    println!("selected {} below the median, groups {:?}", s.selected, s.group_sizes);
+    println!(
+        "selected variations: generalist {} -> specialists {} -> fine-tuned {}",
+        pct(s.selected_generalist),
+        pct(s.selected_specialists),
+        pct(s.selected_final)
+    );
+    println!(
+        "fine-tuned on all: mean {} median {} ({} demo episodes)",
+        pct(s.final_all.mean),
+        pct(s.final_all.median),
+        s.demo_episodes
+    );
+}

@@ -1,0 +1,370 @@
+//! The configuration of a GSL run: one TOML file, every field with a default, unknown keys
+//! rejected with their name. `RunConfig::preset` gives the two built-in starting points.
+
+use anyhow::{bail, Context, Result};
+use gsl_env::faucet::TaskConfig;
+use gsl_partition::Method;
+use gsl_rl::dapg::DapgConfig;
+use gsl_rl::PpoConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// A 20-faucet suite and small budgets: every phase does real work in a few minutes.
+    Quick,
+    /// The paper's scale: 60 faucets, 3M-step generalist, 4 specialists of 1M steps.
+    Paper,
+}
+
+/// Which variations get specialists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// Success rate strictly below the median of the generalist's table (the paper: 29 of 60).
+    #[default]
+    BelowMedian,
+    /// Every variation.
+    All,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum EncoderName {
+    /// PointNet++ SSG with the built-in weights (pre-trained by `gsl pretrain-encoder`).
+    #[default]
+    Pointnet2,
+    /// Hand-made shape-distribution histograms.
+    ShapeHist,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuiteConfig {
+    /// Number of generated faucets (ignored with `objects`).
+    pub size: usize,
+    /// Seed of the generated suite.
+    pub seed: u64,
+    /// A folder of objects in the URDF layout instead of the generated suite ("" = generated).
+    pub objects: PathBuf,
+}
+
+impl Default for SuiteConfig {
+    fn default() -> Self {
+        SuiteConfig { size: 60, seed: 0, objects: PathBuf::new() }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GeneralistConfig {
+    /// Environment steps at most.
+    pub steps: u64,
+    /// Stop early once the smoothed training return has not risen by more than
+    /// `plateau_margin` (relative) over the last `plateau_window` updates; 0 turns it off.
+    pub plateau_window: usize,
+    pub plateau_margin: f64,
+}
+
+impl Default for GeneralistConfig {
+    fn default() -> Self {
+        GeneralistConfig { steps: 3_000_000, plateau_window: 50, plateau_margin: 0.01 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    /// Deterministic episodes per variation.
+    pub episodes: u64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig { episodes: 100 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PartitionSection {
+    pub selection: Selection,
+    pub method: Method,
+    /// Number of specialists.
+    pub k: usize,
+    pub encoder: EncoderName,
+    /// Points sampled from each faucet's surface.
+    pub points: usize,
+    /// L2-normalise the features before PCA (the paper: yes).
+    pub normalize: bool,
+    /// PCA dimension; 0 partitions the features as they are (the paper: 2).
+    pub pca_dims: usize,
+    /// k-means restarts.
+    pub n_init: usize,
+}
+
+impl Default for PartitionSection {
+    fn default() -> Self {
+        PartitionSection {
+            selection: Selection::BelowMedian,
+            method: Method::BalancedGreedy,
+            k: 4,
+            encoder: EncoderName::Pointnet2,
+            points: 10_000,
+            normalize: true,
+            pca_dims: 2,
+            n_init: 10,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpecialistConfig {
+    /// Environment steps per specialist.
+    pub steps: u64,
+}
+
+impl Default for SpecialistConfig {
+    fn default() -> Self {
+        SpecialistConfig { steps: 1_000_000 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DemosConfig {
+    /// Successful episodes wanted per variation.
+    pub per_variation: usize,
+    /// Episodes tried per variation at most.
+    pub max_episodes: usize,
+}
+
+impl Default for DemosConfig {
+    fn default() -> Self {
+        DemosConfig { per_variation: 10, max_episodes: 50 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FinetuneConfig {
+    /// Environment steps of PPO+DAPG on all variations.
+    pub steps: u64,
+    pub dapg: DapgConfig,
+}
+
+impl Default for FinetuneConfig {
+    fn default() -> Self {
+        FinetuneConfig { steps: 1_000_000, dapg: DapgConfig::default() }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExecutorKind {
+    /// Specialists as threads of this process.
+    #[default]
+    Local,
+}
+
+/// Where the independent jobs (specialists) run. Not part of a run's identity: results are the
+/// same whatever runs them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExecutorConfig {
+    pub kind: ExecutorKind,
+    /// Specialists trained at once (0 = one per core).
+    pub jobs: usize,
+}
+
+impl Default for ExecutorConfig {
+    fn default() -> Self {
+        ExecutorConfig { kind: ExecutorKind::Local, jobs: 0 }
+    }
+}
+
+/// A whole GSL-PCD run. Defaults are the paper's (`Preset::Paper`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Root seed: each phase and each specialist draws from its own named stream of it.
+    pub seed: u64,
+    pub suite: SuiteConfig,
+    pub task: TaskConfig,
+    /// PPO for the generalist, the specialists and the fine-tune.
+    pub ppo: PpoConfig,
+    pub generalist: GeneralistConfig,
+    pub eval: EvalConfig,
+    pub partition: PartitionSection,
+    pub specialist: SpecialistConfig,
+    pub demos: DemosConfig,
+    pub finetune: FinetuneConfig,
+    pub final_eval: EvalConfig,
+    pub executor: ExecutorConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            seed: 0,
+            suite: SuiteConfig::default(),
+            task: TaskConfig::default(),
+            ppo: PpoConfig::default(),
+            generalist: GeneralistConfig::default(),
+            eval: EvalConfig::default(),
+            partition: PartitionSection::default(),
+            specialist: SpecialistConfig::default(),
+            demos: DemosConfig::default(),
+            finetune: FinetuneConfig::default(),
+            final_eval: EvalConfig::default(),
+            executor: ExecutorConfig::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    pub fn preset(p: Preset) -> RunConfig {
+        match p {
+            Preset::Paper => RunConfig::default(),
+            Preset::Quick => {
+                let mut c = RunConfig::default();
+                c.suite.size = 20;
+                c.generalist = GeneralistConfig { steps: 400_000, plateau_window: 0, plateau_margin: 0.01 };
+                c.eval.episodes = 20;
+                c.partition.k = 3;
+                c.partition.points = 4_000;
+                c.specialist.steps = 120_000;
+                c.demos = DemosConfig { per_variation: 5, max_episodes: 20 };
+                c.finetune.steps = 200_000;
+                c.final_eval.episodes = 20;
+                c
+            }
+        }
+    }
+
+    /// `base` with the keys of a TOML file over it; an unknown key is an error naming it.
+    pub fn load_over(base: RunConfig, path: &Path) -> Result<RunConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config {}", path.display()))?;
+        Self::parse_over(base, &text).with_context(|| path.display().to_string())
+    }
+
+    pub fn parse_over(base: RunConfig, text: &str) -> Result<RunConfig> {
+        let user: toml::Table =
+            toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
+        let mut table = toml::Table::try_from(base).expect("serialisable");
+        merge(&mut table, user);
+        let cfg: RunConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The resolved config as written to a run directory.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("serialisable")
+    }
+
+    /// Two configs describe the same run (everything but the executor).
+    pub fn same_run(&self, other: &RunConfig) -> bool {
+        let strip = |c: &RunConfig| RunConfig { executor: ExecutorConfig::default(), ..c.clone() };
+        strip(self) == strip(other)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        self.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
+        let checks = [
+            (
+                self.suite.size > 0 || !self.suite.objects.as_os_str().is_empty(),
+                "[suite] size must be at least 1",
+            ),
+            (self.generalist.steps > 0, "[generalist] steps must be at least 1"),
+            (self.eval.episodes > 0, "[eval] episodes must be at least 1"),
+            (self.final_eval.episodes > 0, "[final_eval] episodes must be at least 1"),
+            (self.partition.k > 0, "[partition] k must be at least 1"),
+            (self.partition.points >= 16, "[partition] points must be at least 16"),
+            (self.partition.n_init > 0, "[partition] n_init must be at least 1"),
+            (self.specialist.steps > 0, "[specialist] steps must be at least 1"),
+            (self.demos.per_variation > 0, "[demos] per_variation must be at least 1"),
+            (
+                self.demos.max_episodes >= self.demos.per_variation,
+                "[demos] max_episodes must be at least per_variation",
+            ),
+            (self.finetune.steps > 0, "[finetune] steps must be at least 1"),
+            (
+                self.generalist.plateau_margin.is_finite() && self.generalist.plateau_margin >= 0.0,
+                "[generalist] plateau_margin must be a non-negative number",
+            ),
+        ];
+        if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
+            bail!("{msg}");
+        }
+        Ok(())
+    }
+}
+
+fn merge(base: &mut toml::Table, user: toml::Table) {
+    for (k, v) in user {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// A named, independent seed derived from the run's root seed (FNV-1a of the name, mixed by
+/// SplitMix64), so adding a phase never shifts another's stream.
+pub fn stream_seed(root: u64, name: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in name.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+    }
+    let mut z = root ^ h;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_round_trip_through_toml() {
+        for p in [Preset::Quick, Preset::Paper] {
+            let c = RunConfig::preset(p);
+            let back = RunConfig::parse_over(RunConfig::default(), &c.to_toml()).unwrap();
+            assert_eq!(back, c);
+        }
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let e = RunConfig::parse_over(RunConfig::default(), "[specialist]\nstep = 5\n").unwrap_err();
+        assert!(format!("{e:#}").contains("unknown field `step`"), "{e:#}");
+        let e = RunConfig::parse_over(RunConfig::default(), "sed = 1\n").unwrap_err();
+        assert!(format!("{e:#}").contains("unknown field `sed`"), "{e:#}");
+        let e =
+            RunConfig::parse_over(RunConfig::default(), "[partition]\nmethod = \"spectral\"\n").unwrap_err();
+        assert!(format!("{e:#}").contains("spectral"), "{e:#}");
+    }
+
+    #[test]
+    fn keys_override_the_base_and_the_rest_stays() {
+        let c = RunConfig::parse_over(RunConfig::preset(Preset::Quick), "[partition]\nk = 2\n").unwrap();
+        assert_eq!(c.partition.k, 2);
+        assert_eq!(c.suite.size, 20);
+    }
+
+    #[test]
+    fn stream_seeds_differ_by_name_and_root() {
+        assert_ne!(stream_seed(0, "specialist-0"), stream_seed(0, "specialist-1"));
+        assert_ne!(stream_seed(0, "generalist"), stream_seed(1, "generalist"));
+        assert_eq!(stream_seed(7, "eval"), stream_seed(7, "eval"));
+    }
+}

@@ -1,0 +1,592 @@
+//! The GSL-PCD pipeline (the paper's sections 3–6) over a run directory:
+//!
+//! 1. `generalist`: PPO on all variations (budget or plateau);
+//! 2. `eval`: per-variation success of the generalist, the paper's Table 1 statistics;
+//! 3. `partition`: the variations below the median, point-cloud features, PCA, k groups;
+//! 4. `specialist-K`: one PPO run per group from the generalist's weights, in parallel;
+//! 5. `demos`: successful episodes of each variation's specialist (or of the generalist);
+//! 6. `finetune`: PPO+DAPG on all variations from the generalist's weights;
+//! 7. `final-eval`: per-variation success of the fine-tuned policy.
+//!
+//! Every phase writes into `phases/<name>/` and ends with a `DONE` marker; a phase without one
+//! is (re)started, and a training phase resumes at its last checkpoint. Every file is written
+//! to a temporary name and renamed, so a kill at any moment loses at most one update.
+
+pub mod config;
+pub mod progress;
+
+use crate::commands::features::{compute as compute_features, Encoder, Geometry};
+use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
+use crate::fsio::write_atomic;
+use crate::training::{evaluate, train_loop, Demos, Plateau, VariationEval};
+use anyhow::{bail, Context, Result};
+use config::{stream_seed, EncoderName, RunConfig, Selection};
+use gsl_env::faucet::{FaucetSuite, TurnFaucet};
+use gsl_env::VecEnv;
+use gsl_partition::{PartitionConfig, Points};
+use gsl_rl::dapg::{collect_successes, DemoSet};
+use gsl_rl::{Agent, Ppo};
+use progress::Progress;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+pub const CONFIG_FILE: &str = "config.toml";
+pub const DONE_FILE: &str = "DONE";
+pub const TABLE_FILE: &str = "table.json";
+pub const PARTITION_FILE: &str = "partition.json";
+pub const DEMOS_FILE: &str = "demos.safetensors";
+
+/// An open run directory with its resolved config and the suite it runs on.
+pub struct Run {
+    pub dir: PathBuf,
+    pub cfg: RunConfig,
+    pub suite: Arc<FaucetSuite>,
+    pub progress: Progress,
+}
+
+/// The paper's Table 1 over a per-variation success table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuccessStats {
+    pub count: usize,
+    pub mean: f64,
+    pub median: f64,
+    pub max: f64,
+    pub min: f64,
+    pub upper_quartile: f64,
+    pub lower_quartile: f64,
+}
+
+impl SuccessStats {
+    /// Quartiles by linear interpolation between order statistics (numpy's default).
+    pub fn of(rates: &[f64]) -> SuccessStats {
+        let mut s = rates.to_vec();
+        s.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            if s.is_empty() {
+                return f64::NAN;
+            }
+            let x = p * (s.len() - 1) as f64;
+            let (i, f) = (x.floor() as usize, x - x.floor());
+            s[i] + f * (s[(i + 1).min(s.len() - 1)] - s[i])
+        };
+        SuccessStats {
+            count: s.len(),
+            mean: s.iter().sum::<f64>() / s.len().max(1) as f64,
+            median: q(0.5),
+            max: q(1.0),
+            min: q(0.0),
+            upper_quartile: q(0.75),
+            lower_quartile: q(0.25),
+        }
+    }
+}
+
+/// A per-variation evaluation with its statistics (`eval/` and `final-eval/`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EvalTable {
+    pub rows: Vec<VariationEval>,
+    pub stats: SuccessStats,
+}
+
+impl EvalTable {
+    pub fn new(rows: Vec<VariationEval>) -> EvalTable {
+        let rates: Vec<f64> = rows.iter().map(|r| r.success_rate).collect();
+        EvalTable { stats: SuccessStats::of(&rates), rows }
+    }
+    pub fn rate(&self, variation: usize) -> Option<f64> {
+        self.rows.iter().find(|r| r.variation == variation).map(|r| r.success_rate)
+    }
+    /// Mean success over some variations.
+    pub fn mean_over(&self, variations: &[usize]) -> f64 {
+        let r: Vec<f64> = variations.iter().filter_map(|&v| self.rate(v)).collect();
+        r.iter().sum::<f64>() / r.len().max(1) as f64
+    }
+}
+
+/// What the partition phase decided.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PartitionRecord {
+    /// The generalist's median success rate that selection compared against.
+    pub median: f64,
+    /// Selected variations (suite indices), in suite order.
+    pub selected: Vec<usize>,
+    pub selected_ids: Vec<String>,
+    pub method: String,
+    pub k: usize,
+    /// Group of each selected variation.
+    pub labels: Vec<usize>,
+    /// Suite indices of each group.
+    pub groups: Vec<Vec<usize>>,
+    pub cost: f64,
+    /// The selected variations' features after normalisation and PCA (the plane the report plots).
+    pub reduced: Vec<Vec<f64>>,
+    pub explained_variance_ratio: Option<Vec<f64>>,
+}
+
+/// One specialist's result (`specialist-K/result.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SpecialistRecord {
+    pub index: usize,
+    pub variations: Vec<usize>,
+    pub steps: u64,
+    pub eval: Vec<VariationEval>,
+    pub mean_success: f64,
+}
+
+/// Per-variation provenance of the demo set (`demos/demos.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DemoRecord {
+    pub variation: usize,
+    pub id: String,
+    /// "specialist-K" or "generalist".
+    pub source: String,
+    pub episodes: usize,
+    pub samples: usize,
+}
+
+/// The numbers a run ends with (printed by `gsl run`, read by the report and `gsl experiment`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub generalist: SuccessStats,
+    pub selected: usize,
+    pub group_sizes: Vec<usize>,
+    /// Mean success on the selected variations: generalist, specialists, fine-tuned policy.
+    pub selected_generalist: f64,
+    pub selected_specialists: f64,
+    pub selected_final: f64,
+    pub final_all: SuccessStats,
+    pub demo_episodes: usize,
+}
+
+pub fn phase_names(k: usize) -> Vec<String> {
+    let mut v: Vec<String> = ["generalist", "eval", "partition"].map(String::from).to_vec();
+    v.extend((0..k).map(|i| format!("specialist-{i}")));
+    v.extend(["demos", "finetune", "final-eval"].map(String::from));
+    v
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: unreadable", path.display()))
+}
+
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    write_atomic(path, serde_json::to_string_pretty(value)?.as_bytes())
+}
+
+impl Run {
+    /// Opens `dir`: a new run is created with `requested` (or the quick preset); an existing
+    /// one continues with its own config, and a different `requested` config is an error.
+    pub fn open(dir: &Path, requested: Option<RunConfig>, progress: Progress) -> Result<Run> {
+        let path = dir.join(CONFIG_FILE);
+        let cfg = if path.exists() {
+            let text =
+                std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            let saved = RunConfig::parse_over(RunConfig::default(), &text)
+                .with_context(|| format!("{}: not a gsl run config", path.display()))?;
+            match requested {
+                Some(r) if !r.same_run(&saved) => bail!(
+                    "{} was made by another config (see {}); run without --preset/--config/--seed to resume it, or pick a new --run-dir",
+                    dir.display(),
+                    path.display()
+                ),
+                // The executor may change between invocations; the run's identity may not.
+                Some(r) => RunConfig { executor: r.executor, ..saved },
+                None => saved,
+            }
+        } else {
+            let cfg = requested.unwrap_or_else(|| RunConfig::preset(config::Preset::Quick));
+            cfg.validate()?;
+            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            write_atomic(&path, cfg.to_toml().as_bytes())?;
+            cfg
+        };
+        let suite = if cfg.suite.objects.as_os_str().is_empty() {
+            FaucetSuite::builtin(cfg.suite.size, cfg.suite.seed).map_err(anyhow::Error::msg)?
+        } else {
+            FaucetSuite::from_dir(&cfg.suite.objects).map_err(anyhow::Error::msg)?
+        };
+        Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress })
+    }
+
+    pub fn phase_dir(&self, name: &str) -> PathBuf {
+        self.dir.join("phases").join(name)
+    }
+
+    pub fn is_done(&self, name: &str) -> bool {
+        self.phase_dir(name).join(DONE_FILE).exists()
+    }
+
+    fn mark_done(&self, name: &str) -> Result<()> {
+        write_atomic(&self.phase_dir(name).join(DONE_FILE), b"")
+    }
+
+    fn task_json(&self, phase: &str, variations: &[usize]) -> serde_json::Value {
+        serde_json::json!({"env": "faucet", "phase": phase, "variations": variations})
+    }
+
+    fn venv(&self, variations: Vec<usize>, seed: u64) -> Result<VecEnv<TurnFaucet>> {
+        let envs = (0..self.cfg.ppo.num_envs)
+            .map(|_| TurnFaucet::new(self.suite.clone(), self.cfg.task.clone()))
+            .collect();
+        Ok(VecEnv::new(envs, variations, seed)?)
+    }
+
+    fn all_variations(&self) -> Vec<usize> {
+        (0..self.suite.len()).collect()
+    }
+
+    /// Runs every phase not yet done, in order, and returns the summary.
+    pub fn execute(&self) -> Result<RunSummary> {
+        self.generalist()?;
+        let table = self.eval()?;
+        let part = self.partition(&table)?;
+        let specialists = self.specialists(&part)?;
+        let demos = self.demos(&part)?;
+        self.finetune(&demos)?;
+        let fin = self.final_eval()?;
+        let selected = &part.selected;
+        let spec_mean = {
+            let rates: Vec<f64> =
+                specialists.iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
+            rates.iter().sum::<f64>() / rates.len().max(1) as f64
+        };
+        let summary = RunSummary {
+            generalist: table.stats,
+            selected: selected.len(),
+            group_sizes: part.groups.iter().map(Vec::len).collect(),
+            selected_generalist: table.mean_over(selected),
+            selected_specialists: spec_mean,
+            selected_final: fin.mean_over(selected),
+            final_all: fin.stats,
+            demo_episodes: demos.num_episodes(),
+        };
+        write_json(&self.dir.join("summary.json"), &summary)?;
+        Ok(summary)
+    }
+
+    /// Trains (or resumes) a PPO run in `phases/<name>/` on `variations`, starting from `init`'s
+    /// weights when given.
+    #[allow(clippy::too_many_arguments)]
+    fn train_phase(
+        &self,
+        name: &str,
+        variations: Vec<usize>,
+        steps: u64,
+        init: Option<&Agent>,
+        demos: Option<Demos>,
+        plateau: Option<Plateau>,
+        mark_done: bool,
+    ) -> Result<()> {
+        if self.is_done(name) {
+            return Ok(());
+        }
+        let dir = self.phase_dir(name);
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let seed = stream_seed(self.cfg.seed, name);
+        let mut venv = self.venv(variations.clone(), seed)?;
+        let mut ppo = if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
+            let (ppo, _) = Ppo::load(&dir)?;
+            ppo.check_dims(&dir, venv.obs_dim(), venv.action_dim())?;
+            ppo
+        } else {
+            let mut ppo = Ppo::new(self.cfg.ppo.clone(), venv.obs_dim(), venv.action_dim(), 1.0, seed)?;
+            if let Some(a) = init {
+                ppo.agent = a.clone();
+            }
+            ppo
+        };
+        let bar = self.progress.bar(name, steps, ppo.global_step);
+        train_loop(
+            &mut ppo,
+            &mut venv,
+            steps,
+            &dir,
+            &self.task_json(name, &variations),
+            demos,
+            plateau,
+            |s| bar.update(s),
+        )?;
+        bar.finish(&format!("done at {} steps", ppo.global_step));
+        if mark_done {
+            self.mark_done(name)?;
+        }
+        Ok(())
+    }
+
+    fn load_agent(&self, name: &str) -> Result<Agent> {
+        let (agent, _) = gsl_rl::checkpoint::load_agent(&self.phase_dir(name))
+            .with_context(|| format!("phase {name} has no policy"))?;
+        Ok(agent)
+    }
+
+    pub fn generalist(&self) -> Result<()> {
+        let g = &self.cfg.generalist;
+        let plateau = Plateau { window: g.plateau_window, margin: g.plateau_margin };
+        self.train_phase("generalist", self.all_variations(), g.steps, None, None, Some(plateau), true)
+    }
+
+    fn eval_seed(&self) -> u64 {
+        // One seed for every evaluation, so the tables compare on the same episodes.
+        stream_seed(self.cfg.seed, "eval")
+    }
+
+    fn eval_phase(&self, name: &str, policy: &str, episodes: u64) -> Result<EvalTable> {
+        let path = self.phase_dir(name).join(TABLE_FILE);
+        if self.is_done(name) {
+            return read_json(&path);
+        }
+        self.progress.say(&format!("{name}: {} variations x {episodes} episodes", self.suite.len()));
+        let agent = self.load_agent(policy)?;
+        let rows = evaluate(
+            &agent,
+            self.suite.clone(),
+            &self.cfg.task,
+            &self.all_variations(),
+            episodes,
+            self.eval_seed(),
+        )?;
+        let table = EvalTable::new(rows);
+        std::fs::create_dir_all(self.phase_dir(name))?;
+        write_json(&path, &table)?;
+        write_atomic(&self.phase_dir(name).join("table.csv"), table_csv(&table, &self.suite).as_bytes())?;
+        self.mark_done(name)?;
+        let s = &table.stats;
+        self.progress.say(&format!(
+            "{name}: mean {:.1}%  median {:.1}%  min {:.1}%  max {:.1}%",
+            100.0 * s.mean,
+            100.0 * s.median,
+            100.0 * s.min,
+            100.0 * s.max
+        ));
+        Ok(table)
+    }
+
+    pub fn eval(&self) -> Result<EvalTable> {
+        self.eval_phase("eval", "generalist", self.cfg.eval.episodes)
+    }
+
+    /// The variations a specialist is trained for.
+    pub fn select(&self, table: &EvalTable) -> Vec<usize> {
+        match self.cfg.partition.selection {
+            Selection::All => table.rows.iter().map(|r| r.variation).collect(),
+            Selection::BelowMedian => table
+                .rows
+                .iter()
+                .filter(|r| r.success_rate < table.stats.median)
+                .map(|r| r.variation)
+                .collect(),
+        }
+    }
+
+    pub fn partition(&self, table: &EvalTable) -> Result<PartitionRecord> {
+        let name = "partition";
+        let dir = self.phase_dir(name);
+        if self.is_done(name) {
+            return read_json(&dir.join(PARTITION_FILE));
+        }
+        let p = &self.cfg.partition;
+        let selected = self.select(table);
+        if selected.len() < p.k {
+            bail!(
+                "{} variations are below the generalist's median success ({:.1}%), fewer than k = {} specialists; lower [partition] k or use selection = \"all\"",
+                selected.len(),
+                100.0 * table.stats.median,
+                p.k
+            );
+        }
+        self.progress.say(&format!(
+            "partition: {} variations {}, {} features, {} into {}",
+            selected.len(),
+            match p.selection {
+                Selection::BelowMedian => "below the median",
+                Selection::All => "(all)",
+            },
+            match p.encoder {
+                EncoderName::Pointnet2 => "PointNet++",
+                EncoderName::ShapeHist => "shape-histogram",
+            },
+            p.method,
+            p.k
+        ));
+        let objects: Vec<(String, Geometry)> = selected
+            .iter()
+            .map(|&v| {
+                let var = &self.suite.variations[v];
+                let m = gsl_env::faucet::surface_mesh(&var.object);
+                (
+                    var.id.clone(),
+                    Geometry::Surface(gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles }),
+                )
+            })
+            .collect();
+        let encoder = match p.encoder {
+            EncoderName::Pointnet2 => Encoder::Pointnet2,
+            EncoderName::ShapeHist => Encoder::ShapeHist,
+        };
+        let seed = stream_seed(self.cfg.seed, "features");
+        let feats = compute_features(&objects, encoder, None, p.points, seed)?;
+        let (n, d) = (feats.len(), feats[0].len());
+        let flat: Vec<f64> = feats.iter().flat_map(|f| f.iter().map(|&v| f64::from(v))).collect();
+        std::fs::create_dir_all(&dir)?;
+        let npy = dir.join("features.npy");
+        let ids: Vec<String> = objects.iter().map(|(id, _)| id.clone()).collect();
+        write_atomic(&npy, &npy_bytes(n, d, &flat)?)?;
+        write_atomic(&ids_sidecar(&npy), &ids_csv_bytes(&ids))?;
+        let points = Points::new(n, d, flat).context("features")?;
+        let pcfg = PartitionConfig {
+            method: p.method,
+            k: p.k,
+            seed: stream_seed(self.cfg.seed, "partition"),
+            normalize: p.normalize,
+            pca_dims: (p.pca_dims > 0).then_some(p.pca_dims.min(d).min(n)),
+            n_init: p.n_init,
+        };
+        let out = gsl_partition::partition(&points, &pcfg).context("partition")?;
+        let labels = out.partition.labels.clone();
+        let groups = (0..p.k)
+            .map(|g| selected.iter().zip(&labels).filter(|(_, &l)| l == g).map(|(&v, _)| v).collect())
+            .collect();
+        let record = PartitionRecord {
+            median: table.stats.median,
+            selected_ids: ids,
+            selected,
+            method: p.method.to_string(),
+            k: p.k,
+            labels,
+            groups,
+            cost: out.partition.cost,
+            reduced: (0..out.reduced.n()).map(|i| out.reduced.row(i).to_vec()).collect(),
+            explained_variance_ratio: out.explained_variance_ratio,
+        };
+        write_json(&dir.join(PARTITION_FILE), &record)?;
+        self.mark_done(name)?;
+        Ok(record)
+    }
+
+    /// Trains every specialist not yet done, `executor.jobs` at a time, and evaluates each on
+    /// its own group.
+    pub fn specialists(&self, part: &PartitionRecord) -> Result<Vec<SpecialistRecord>> {
+        let gen = self.load_agent("generalist")?;
+        let jobs = match self.cfg.executor.jobs {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            j => j,
+        };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+        pool.install(|| {
+            part.groups
+                .par_iter()
+                .enumerate()
+                .map(|(i, group)| self.specialist(i, group.clone(), &gen))
+                .collect::<Result<Vec<_>>>()
+        })
+    }
+
+    fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {
+        let name = format!("specialist-{index}");
+        let result_path = self.phase_dir(&name).join("result.json");
+        if self.is_done(&name) {
+            return read_json(&result_path);
+        }
+        // DONE only after the evaluation: a specialist killed while evaluating resumes from
+        // its finished checkpoint (the loop has nothing left to do) and evaluates again.
+        let steps = self.cfg.specialist.steps;
+        self.train_phase(&name, group.clone(), steps, Some(gen), None, None, false)?;
+        let agent = self.load_agent(&name)?;
+        let eval = evaluate(
+            &agent,
+            self.suite.clone(),
+            &self.cfg.task,
+            &group,
+            self.cfg.eval.episodes,
+            self.eval_seed(),
+        )?;
+        let mean_success = eval.iter().map(|r| r.success_rate).sum::<f64>() / eval.len().max(1) as f64;
+        let record = SpecialistRecord { index, variations: group, steps, eval, mean_success };
+        write_json(&result_path, &record)?;
+        self.mark_done(&name)?;
+        Ok(record)
+    }
+
+    pub fn demos(&self, part: &PartitionRecord) -> Result<DemoSet> {
+        let name = "demos";
+        let dir = self.phase_dir(name);
+        if self.is_done(name) {
+            return Ok(DemoSet::load(&dir.join(DEMOS_FILE))?);
+        }
+        let mut sources: Vec<String> = vec!["generalist".into(); self.suite.len()];
+        for (i, g) in part.groups.iter().enumerate() {
+            for &v in g {
+                sources[v] = format!("specialist-{i}");
+            }
+        }
+        let mut agents = std::collections::BTreeMap::new();
+        for s in &sources {
+            if !agents.contains_key(s) {
+                agents.insert(s.clone(), self.load_agent(s)?);
+            }
+        }
+        let d = &self.cfg.demos;
+        let seed = stream_seed(self.cfg.seed, "demos");
+        self.progress.say(&format!("demos: up to {} successful episodes per variation", d.per_variation));
+        let sets: Vec<DemoSet> = (0..self.suite.len())
+            .into_par_iter()
+            .map(|v| {
+                let agent = &agents[&sources[v]];
+                let mut env = TurnFaucet::new(self.suite.clone(), self.cfg.task.clone());
+                let vseed = seed ^ (v as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                collect_successes(&mut env, v, d.per_variation, d.max_episodes, vseed, |_, obs, _| {
+                    agent.act_deterministic(obs)
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let mut all = DemoSet { obs_dim: gsl_env::faucet::task::OBS_DIM, act_dim: 3, ..Default::default() };
+        let mut records = Vec::new();
+        for (v, s) in sets.iter().enumerate() {
+            all.extend(s);
+            records.push(DemoRecord {
+                variation: v,
+                id: self.suite.variations[v].id.clone(),
+                source: sources[v].clone(),
+                episodes: s.num_episodes(),
+                samples: s.len(),
+            });
+        }
+        if all.is_empty() {
+            bail!(
+                "demos: no policy succeeded on any variation in {} episodes each; nothing to fine-tune from (train longer or raise [demos] max_episodes)",
+                d.max_episodes
+            );
+        }
+        std::fs::create_dir_all(&dir)?;
+        all.save(&dir.join(DEMOS_FILE))?;
+        write_json(&dir.join("demos.json"), &records)?;
+        self.mark_done(name)?;
+        Ok(all)
+    }
+
+    pub fn finetune(&self, demos: &DemoSet) -> Result<()> {
+        let gen = self.load_agent("generalist")?;
+        let f = &self.cfg.finetune;
+        let d = Demos { set: demos, dapg: &f.dapg };
+        self.train_phase("finetune", self.all_variations(), f.steps, Some(&gen), Some(d), None, true)
+    }
+
+    pub fn final_eval(&self) -> Result<EvalTable> {
+        self.eval_phase("final-eval", "finetune", self.cfg.final_eval.episodes)
+    }
+}
+
+fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> String {
+    let mut s = String::from("variation,id,family,episodes,success_rate,mean_return\n");
+    for r in &t.rows {
+        let family = suite.variations[r.variation].info.as_ref().map_or("", |i| i.family.name());
+        s.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            r.variation, r.id, family, r.episodes, r.success_rate, r.mean_return
+        ));
+    }
+    s
+}

@@ -1,0 +1,247 @@
+//! `report.md` and its plots for a run directory, finished or still running: whatever phases
+//! have written is reported, the rest is listed as pending.
+
+use crate::fsio::write_atomic;
+use crate::pipeline::config::RunConfig;
+use crate::pipeline::{
+    phase_names, DemoRecord, EvalTable, PartitionRecord, SpecialistRecord, SuccessStats, CONFIG_FILE,
+    DONE_FILE, PARTITION_FILE, TABLE_FILE,
+};
+use anyhow::{bail, Context, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub mod plots;
+
+fn read<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Option<T> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// One point of a learning curve: (steps, training success rate, mean return).
+pub type CurvePoint = (u64, Option<f64>, Option<f64>);
+
+/// The (steps, success, return) rows of a metrics.csv.
+pub fn curve(path: &Path) -> Vec<CurvePoint> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((
+                f.get(1)?.parse().ok()?,
+                f.get(4).and_then(|x| x.parse().ok()),
+                f.get(3).and_then(|x| x.parse().ok()),
+            ))
+        })
+        .collect()
+}
+
+/// Everything a report shows, read from the run directory.
+pub struct RunView {
+    pub cfg: RunConfig,
+    pub phases: Vec<(String, PhaseState)>,
+    pub eval: Option<EvalTable>,
+    pub partition: Option<PartitionRecord>,
+    pub specialists: Vec<Option<SpecialistRecord>>,
+    pub demos: Option<Vec<DemoRecord>>,
+    pub final_eval: Option<EvalTable>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PhaseState {
+    Done,
+    /// Started: environment steps so far (training phases).
+    Running(Option<u64>),
+    Pending,
+}
+
+impl RunView {
+    pub fn read(dir: &Path) -> Result<RunView> {
+        let cfg_path = dir.join(CONFIG_FILE);
+        if !cfg_path.exists() {
+            bail!("{}: not a run directory (no {CONFIG_FILE})", dir.display());
+        }
+        let text = std::fs::read_to_string(&cfg_path)
+            .with_context(|| format!("cannot read {}", cfg_path.display()))?;
+        let cfg = RunConfig::parse_over(RunConfig::default(), &text)
+            .with_context(|| cfg_path.display().to_string())?;
+        let phase = |n: &str| dir.join("phases").join(n);
+        let phases = phase_names(cfg.partition.k)
+            .into_iter()
+            .map(|n| {
+                let p = phase(&n);
+                let state = if p.join(DONE_FILE).exists() {
+                    PhaseState::Done
+                } else if p.exists() {
+                    PhaseState::Running(curve(&p.join(crate::training::METRICS_FILE)).last().map(|c| c.0))
+                } else {
+                    PhaseState::Pending
+                };
+                (n, state)
+            })
+            .collect();
+        Ok(RunView {
+            phases,
+            eval: read(&phase("eval").join(TABLE_FILE)),
+            partition: read(&phase("partition").join(PARTITION_FILE)),
+            specialists: (0..cfg.partition.k)
+                .map(|i| read(&phase(&format!("specialist-{i}")).join("result.json")))
+                .collect(),
+            demos: read(&phase("demos").join("demos.json")),
+            final_eval: read(&phase("final-eval").join(TABLE_FILE)),
+            cfg,
+        })
+    }
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1}%", 100.0 * x)
+}
+
+fn stats_row(name: &str, s: &SuccessStats) -> String {
+    format!(
+        "| {name} | {} | {} | {} | {} | {} | {} | {} |\n",
+        s.count,
+        pct(s.mean),
+        pct(s.median),
+        pct(s.max),
+        pct(s.min),
+        pct(s.upper_quartile),
+        pct(s.lower_quartile)
+    )
+}
+
+/// Writes `report.md` and the PNG plots into `dir`; returns the report's text.
+pub fn write(dir: &Path) -> Result<String> {
+    let view = RunView::read(dir)?;
+    let plots = plots::draw_all(dir, &view)?;
+    let md = markdown(&view, &plots);
+    write_atomic(&dir.join("report.md"), md.as_bytes())?;
+    Ok(md)
+}
+
+pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {
+    let c = &v.cfg;
+    let mut s = String::from("# GSL-PCD run report\n\n");
+    let suite = if c.suite.objects.as_os_str().is_empty() {
+        format!("{} generated faucets (suite seed {})", c.suite.size, c.suite.seed)
+    } else {
+        format!("objects from {}", c.suite.objects.display())
+    };
+    let _ = writeln!(
+        s,
+        "Suite: {suite}. Root seed {}. Generalist {} steps, {} specialists ({} partition of {} features, PCA {}) of {} steps, fine-tune {} steps with DAPG (λ0 {}, λ1 {}).\n",
+        c.seed,
+        c.generalist.steps,
+        c.partition.k,
+        c.partition.method,
+        match c.partition.encoder {
+            crate::pipeline::config::EncoderName::Pointnet2 => "PointNet++",
+            crate::pipeline::config::EncoderName::ShapeHist => "shape-histogram",
+        },
+        if c.partition.pca_dims == 0 { "off".to_string() } else { c.partition.pca_dims.to_string() },
+        c.specialist.steps,
+        c.finetune.steps,
+        c.finetune.dapg.lambda0,
+        c.finetune.dapg.lambda1
+    );
+    s.push_str("## Phases\n\n| phase | state |\n|---|---|\n");
+    for (n, st) in &v.phases {
+        let st = match st {
+            PhaseState::Done => "done".to_string(),
+            PhaseState::Running(Some(steps)) => format!("running ({steps} steps)"),
+            PhaseState::Running(None) => "running".to_string(),
+            PhaseState::Pending => "pending".to_string(),
+        };
+        let _ = writeln!(s, "| {n} | {st} |");
+    }
+    s.push('\n');
+    if v.eval.is_some() || v.final_eval.is_some() {
+        s.push_str("## Success rates (the paper's Table 1)\n\n| policy | variations | mean | median | max | min | upper quartile | lower quartile |\n|---|---|---|---|---|---|---|---|\n");
+        if let Some(e) = &v.eval {
+            s.push_str(&stats_row("generalist", &e.stats));
+        }
+        if let Some(e) = &v.final_eval {
+            s.push_str(&stats_row("fine-tuned (PPO+DAPG)", &e.stats));
+        }
+        s.push('\n');
+    }
+    if let (Some(p), Some(e)) = (&v.partition, &v.eval) {
+        let _ = writeln!(
+            s,
+            "## Selection and partition\n\n{} of {} variations are below the generalist's median success ({}); {} split them into {} groups (cost {:.4}).\n",
+            p.selected.len(),
+            e.rows.len(),
+            pct(p.median),
+            p.method,
+            p.k,
+            p.cost
+        );
+        s.push_str("| group | size | variations | generalist | specialist |\n|---|---|---|---|---|\n");
+        for (g, members) in p.groups.iter().enumerate() {
+            let ids: Vec<&str> = members.iter().map(|&m| e.rows[m].id.as_str()).collect();
+            let spec = v
+                .specialists
+                .get(g)
+                .and_then(|r| r.as_ref())
+                .map_or("pending".to_string(), |r| pct(r.mean_success));
+            let _ = writeln!(
+                s,
+                "| {g} | {} | {} | {} | {spec} |",
+                members.len(),
+                ids.join(", "),
+                pct(e.mean_over(members))
+            );
+        }
+        s.push('\n');
+        let spec: Vec<f64> =
+            v.specialists.iter().flatten().flat_map(|r| r.eval.iter().map(|x| x.success_rate)).collect();
+        s.push_str("## Mean success on the selected variations (the paper's Table 2)\n\n| generalist | specialists | fine-tuned |\n|---|---|---|\n");
+        let spec = if v.specialists.iter().all(Option::is_some) && !spec.is_empty() {
+            pct(spec.iter().sum::<f64>() / spec.len() as f64)
+        } else {
+            "pending".into()
+        };
+        let fin = v.final_eval.as_ref().map_or("pending".into(), |f| pct(f.mean_over(&p.selected)));
+        let _ = writeln!(s, "| {} | {spec} | {fin} |\n", pct(e.mean_over(&p.selected)));
+    }
+    if let Some(d) = &v.demos {
+        let eps: usize = d.iter().map(|r| r.episodes).sum();
+        let none: Vec<&str> = d.iter().filter(|r| r.episodes == 0).map(|r| r.id.as_str()).collect();
+        let _ = writeln!(
+            s,
+            "## Demonstrations\n\n{eps} successful episodes ({} samples) over {} variations; none for {}.\n",
+            d.iter().map(|r| r.samples).sum::<usize>(),
+            d.len(),
+            if none.is_empty() { "no variation".to_string() } else { none.join(", ") }
+        );
+    }
+    if let Some(e) = &v.eval {
+        s.push_str("## Per variation\n\n| id | selected | group | generalist | specialist | fine-tuned |\n|---|---|---|---|---|---|\n");
+        for r in &e.rows {
+            let group =
+                v.partition.as_ref().and_then(|p| p.groups.iter().position(|g| g.contains(&r.variation)));
+            let spec = group.and_then(|g| v.specialists.get(g).cloned().flatten()).and_then(|sp| {
+                sp.eval.iter().find(|x| x.variation == r.variation).map(|x| pct(x.success_rate))
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                r.id,
+                if group.is_some() { "yes" } else { "" },
+                group.map_or(String::new(), |g| g.to_string()),
+                pct(r.success_rate),
+                spec.unwrap_or_default(),
+                v.final_eval.as_ref().and_then(|f| f.rate(r.variation)).map(pct).unwrap_or_default()
+            );
+        }
+        s.push('\n');
+    }
+    if !plots.is_empty() {
+        s.push_str("## Plots\n\n");
+        for (title, file) in plots {
+            let _ = writeln!(s, "### {title}\n\n![{title}]({file})\n");
+        }
+    }
+    s
+}

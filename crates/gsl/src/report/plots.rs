@@ -1,0 +1,265 @@
+//! The report's PNG plots, drawn with plotters' bitmap backend and a bundled font (DejaVu Sans,
+//! registered with plotters' ab_glyph renderer) so text draws on a machine without fontconfig.
+
+use super::{curve, RunView};
+use anyhow::{anyhow, Result};
+use gsl_env::faucet::FaucetSuite;
+use plotters::prelude::*;
+use std::path::Path;
+
+const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font shipped with the crate.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("drawing a plot: {e:?}")
+}
+
+/// Draws every plot the run has data for; returns (title, file name) pairs for the report.
+pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
+    register_font();
+    let mut out = Vec::new();
+    let mut put = |title: &str, file: &str, f: &dyn Fn(&Path) -> Result<bool>| -> Result<()> {
+        // Draw to a temporary name and rename: a report never shows half a picture.
+        let tmp = dir.join(format!(".{file}.tmp.png"));
+        if f(&tmp)? {
+            std::fs::rename(&tmp, dir.join(file))?;
+            out.push((title.to_string(), file.to_string()));
+        }
+        Ok(())
+    };
+    put("Learning curves (training success rate)", "learning_curves.png", &|p| {
+        learning_curves(p, dir, view)
+    })?;
+    put("Success per variation, before and after fine-tuning", "success_per_variation.png", &|p| {
+        success_per_variation(p, view)
+    })?;
+    put("Feature plane of the selected variations, by group", "feature_plane.png", &|p| {
+        feature_plane(p, view)
+    })?;
+    put("Faucets of each group", "groups_gallery.png", &|p| gallery(p, view))?;
+    Ok(out)
+}
+
+fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
+    let series: Vec<(String, Vec<(f64, f64)>)> = view
+        .phases
+        .iter()
+        .map(|(n, _)| n)
+        .filter(|n| n.as_str() == "generalist" || n.starts_with("specialist-") || n.as_str() == "finetune")
+        .map(|n| {
+            let pts = curve(&dir.join("phases").join(n).join(crate::training::METRICS_FILE))
+                .into_iter()
+                .filter_map(|(s, sr, _)| Some((s as f64, sr?)))
+                .collect();
+            (n.clone(), pts)
+        })
+        .filter(|(_, p): &(String, Vec<(f64, f64)>)| !p.is_empty())
+        .collect();
+    if series.is_empty() {
+        return Ok(false);
+    }
+    let xmax = series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(1.0, f64::max);
+    let root = BitMapBackend::new(path, (900, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("training success rate (stochastic policy)", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..xmax, 0.0..1.0)
+        .map_err(pe)?;
+    chart.configure_mesh().x_desc("environment steps").y_desc("success rate").draw().map_err(pe)?;
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        // A 5-update moving average: per-update rates over a few episodes are noisy.
+        let smooth: Vec<(f64, f64)> = (0..pts.len())
+            .map(|j| {
+                let w = &pts[j.saturating_sub(4)..=j];
+                (pts[j].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(smooth, color.stroke_width(2)))
+            .map_err(pe)?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(true)
+}
+
+fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
+    let Some(eval) = &view.eval else { return Ok(false) };
+    let mut order: Vec<usize> = (0..eval.rows.len()).collect();
+    order.sort_by(|&a, &b| eval.rows[a].success_rate.total_cmp(&eval.rows[b].success_rate));
+    let n = order.len();
+    let root = BitMapBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("per-variation success (sorted by the generalist's)", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..n as f64, 0.0..1.05)
+        .map_err(pe)?;
+    chart.configure_mesh().x_desc("variation (rank)").y_desc("success rate").draw().map_err(pe)?;
+    let median = eval.stats.median;
+    chart
+        .draw_series(LineSeries::new([(0.0, median), (n as f64, median)], BLACK.mix(0.5)))
+        .map_err(pe)?
+        .label("generalist median")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+    let selected = |v: usize| view.partition.as_ref().is_some_and(|p| p.selected.contains(&v));
+    chart
+        .draw_series(order.iter().enumerate().map(|(i, &r)| {
+            let row = &eval.rows[r];
+            let c = if selected(row.variation) { RGBColor(230, 150, 60) } else { RGBColor(170, 170, 170) };
+            Rectangle::new([(i as f64 + 0.1, 0.0), (i as f64 + 0.9, row.success_rate)], c.filled())
+        }))
+        .map_err(pe)?
+        .label("generalist (orange: selected)")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], RGBColor(230, 150, 60).filled()));
+    if let Some(fin) = &view.final_eval {
+        chart
+            .draw_series(order.iter().enumerate().filter_map(|(i, &r)| {
+                let v = eval.rows[r].variation;
+                fin.rate(v).map(|s| Circle::new((i as f64 + 0.5, s), 4, BLUE.filled()))
+            }))
+            .map_err(pe)?
+            .label("fine-tuned")
+            .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(true)
+}
+
+fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
+    let Some(p) = &view.partition else { return Ok(false) };
+    let xy: Vec<(f64, f64)> = p
+        .reduced
+        .iter()
+        .map(|r| (r.first().copied().unwrap_or(0.0), r.get(1).copied().unwrap_or(0.0)))
+        .collect();
+    let (mut lo, mut hi) = ((f64::MAX, f64::MAX), (f64::MIN, f64::MIN));
+    for &(x, y) in &xy {
+        lo = (lo.0.min(x), lo.1.min(y));
+        hi = (hi.0.max(x), hi.1.max(y));
+    }
+    let pad = |a: f64, b: f64| ((b - a) * 0.1).max(1e-3);
+    let (px, py) = (pad(lo.0, hi.0), pad(lo.1, hi.1));
+    let root = BitMapBackend::new(path, (700, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{} groups ({}) in the PCA plane", p.k, p.method), ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(lo.0 - px..hi.0 + px, lo.1 - py..hi.1 + py)
+        .map_err(pe)?;
+    chart.configure_mesh().x_desc("PC 1").y_desc("PC 2").draw().map_err(pe)?;
+    for g in 0..p.k {
+        let color = Palette99::pick(g).to_rgba();
+        let pts: Vec<(usize, (f64, f64))> =
+            xy.iter().copied().enumerate().filter(|(i, _)| p.labels[*i] == g).collect();
+        chart
+            .draw_series(pts.iter().map(|&(_, q)| Circle::new(q, 6, color.filled())))
+            .map_err(pe)?
+            .label(format!("group {g} ({})", pts.len()))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+        chart
+            .draw_series(pts.iter().map(|&(i, q)| {
+                Text::new(p.selected_ids[i].trim_start_matches("faucet-").to_string(), q, ("sans-serif", 11))
+            }))
+            .map_err(pe)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(true)
+}
+
+/// The paper's Figures 4–5: every faucet of every group, as its surface point cloud seen from
+/// the front (x across, z up), shaded by depth.
+fn gallery(path: &Path, view: &RunView) -> Result<bool> {
+    let Some(p) = &view.partition else { return Ok(false) };
+    let c = &view.cfg.suite;
+    let suite = if c.objects.as_os_str().is_empty() {
+        FaucetSuite::builtin(c.size, c.seed)
+    } else {
+        FaucetSuite::from_dir(&c.objects)
+    }
+    .map_err(anyhow::Error::msg)?;
+    let cols = p.groups.iter().map(Vec::len).max().unwrap_or(1).max(1);
+    let cell = 150u32;
+    let root = BitMapBackend::new(path, (cell * cols as u32 + 90, cell * p.k as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let (labels, grid) = root.split_horizontally(90);
+    let rows = labels.split_evenly((p.k, 1));
+    for (g, area) in rows.iter().enumerate() {
+        let color = Palette99::pick(g).to_rgba();
+        area.draw(&Text::new(
+            format!("group {g}"),
+            (8, cell as i32 / 2 - 8),
+            ("sans-serif", 16).into_font().color(&color),
+        ))
+        .map_err(pe)?;
+    }
+    let cells = grid.split_evenly((p.k, cols));
+    for (g, members) in p.groups.iter().enumerate() {
+        for (j, &v) in members.iter().enumerate() {
+            let area = &cells[g * cols + j];
+            let Some(var) = suite.variations.get(v) else { continue };
+            let m = gsl_env::faucet::surface_mesh(&var.object);
+            let mesh = gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles };
+            let Ok(pts) = gsl_pointcloud::sample_surface(&mesh, 1500, v as u64) else { continue };
+            let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+            for q in &pts {
+                for a in 0..3 {
+                    lo[a] = lo[a].min(q[a]);
+                    hi[a] = hi[a].max(q[a]);
+                }
+            }
+            let span = (hi[0] - lo[0]).max(hi[2] - lo[2]).max(1e-6);
+            let size = cell as f32 - 30.0;
+            let mut sorted = pts.clone();
+            // Far points first, so near ones are drawn over them.
+            sorted.sort_by(|a, b| b[1].total_cmp(&a[1]));
+            for q in &sorted {
+                let x = 15.0 + (q[0] - (lo[0] + hi[0]) / 2.0) / span * size + size / 2.0;
+                let y = 15.0 + size / 2.0 - (q[2] - (lo[2] + hi[2]) / 2.0) / span * size;
+                let depth = ((q[1] - lo[1]) / (hi[1] - lo[1]).max(1e-6)).clamp(0.0, 1.0);
+                let shade = (40.0 + 170.0 * depth) as u8;
+                area.draw(&Circle::new((x as i32, y as i32), 1, RGBColor(shade, shade, shade).filled()))
+                    .map_err(pe)?;
+            }
+            area.draw(&Text::new(var.id.clone(), (4, cell as i32 - 14), ("sans-serif", 12))).map_err(pe)?;
+        }
+    }
+    root.present().map_err(pe)?;
+    Ok(true)
+}

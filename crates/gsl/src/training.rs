@@ -1,0 +1,188 @@
+//! What every trainer and evaluator in gsl shares: the PPO loop with checkpoints, metrics.csv,
+//! optional DAPG demonstrations and an optional stopping rule; per-variation evaluation.
+
+use crate::fsio::write_atomic;
+use anyhow::{Context, Result};
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::{Env, VecEnv};
+use gsl_rl::dapg::{DapgConfig, DemoSet};
+use gsl_rl::{DemoBatch, Ppo, UpdateStats};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+
+pub const METRICS_FILE: &str = "metrics.csv";
+const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
+
+fn metrics_row(s: &UpdateStats) -> String {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.update,
+        s.steps,
+        s.episodes,
+        opt(s.mean_return),
+        opt(s.success_rate),
+        s.pg_loss,
+        s.v_loss,
+        s.entropy,
+        s.approx_kl,
+        s.clip_frac,
+        s.explained_variance,
+        s.epochs_run,
+        s.learning_rate,
+        s.samples_per_second
+    )
+}
+
+/// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
+/// its checkpoint), as one string.
+fn metrics_upto(path: &Path, upto: u64) -> String {
+    let mut out = format!("{METRICS_HEADER}\n");
+    if let Ok(text) = std::fs::read_to_string(path) {
+        for line in text.lines().skip(1) {
+            if line.split(',').next().and_then(|u| u.parse::<u64>().ok()).is_some_and(|u| u <= upto) {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// DAPG's demonstrations for a fine-tune.
+pub struct Demos<'a> {
+    pub set: &'a DemoSet,
+    pub dapg: &'a DapgConfig,
+}
+
+/// Stop once the smoothed training return has not risen by more than `margin` (relative to
+/// its size) between the last `window` updates and the `window` before them.
+#[derive(Debug, Clone, Copy)]
+pub struct Plateau {
+    pub window: usize,
+    pub margin: f64,
+}
+
+impl Plateau {
+    /// Decided from the per-update mean returns so far (updates without a finished episode
+    /// repeat the previous value), so a resumed run stops where an uninterrupted one would.
+    pub fn reached(&self, returns: &[f64]) -> bool {
+        let w = self.window;
+        if w == 0 || returns.len() < 2 * w {
+            return false;
+        }
+        let n = returns.len();
+        let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
+        let (before, last) = (mean(&returns[n - 2 * w..n - w]), mean(&returns[n - w..]));
+        last - before <= self.margin * before.abs().max(1e-9)
+    }
+}
+
+/// The mean-return column of a metrics.csv (what `Plateau` reads after a resume).
+fn returns_in(metrics: &str) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut last = 0.0;
+    for line in metrics.lines().skip(1) {
+        if let Some(r) = line.split(',').nth(3).and_then(|r| r.parse::<f64>().ok()) {
+            last = r;
+        }
+        out.push(last);
+    }
+    out
+}
+
+/// The loop every trainer in gsl runs: collect, update (with DAPG's demo term when given),
+/// log, checkpoint, until `total_steps` or the plateau. A checkpoint is written after every
+/// update, so a kill loses at most the update in flight, and the run resumes exactly.
+pub fn train_loop<E: Env + Send>(
+    ppo: &mut Ppo,
+    venv: &mut VecEnv<E>,
+    total_steps: u64,
+    dir: &Path,
+    task: &serde_json::Value,
+    demos: Option<Demos>,
+    plateau: Option<Plateau>,
+    mut on_update: impl FnMut(&UpdateStats),
+) -> Result<Vec<UpdateStats>> {
+    let metrics_path = dir.join(METRICS_FILE);
+    let mut metrics = metrics_upto(&metrics_path, ppo.update);
+    write_atomic(&metrics_path, metrics.as_bytes())?;
+    let mut returns = returns_in(&metrics);
+    let mut all = Vec::new();
+    while ppo.global_step < total_steps && !plateau.is_some_and(|p| p.reached(&returns)) {
+        let ro = ppo.collect(venv)?;
+        let batch = demos.as_ref().map(|d| DemoBatch {
+            obs: &d.set.obs,
+            actions: &d.set.actions,
+            weight: d.dapg.weight(ppo.update, &ro.advantages),
+        });
+        let stats = ppo.update(&ro, total_steps, batch.as_ref()).with_context(|| {
+            format!(
+                "training stopped; the last good checkpoint (update {}) is kept in {}",
+                ppo.update,
+                dir.display()
+            )
+        })?;
+        // Metrics first: a kill before the checkpoint lands leaves a row that the resumed run
+        // drops (metrics_upto) and writes again, identically.
+        metrics.push_str(&metrics_row(&stats));
+        metrics.push('\n');
+        write_atomic(&metrics_path, metrics.as_bytes())?;
+        ppo.save(dir, task.clone())?;
+        returns.push(stats.mean_return.unwrap_or(returns.last().copied().unwrap_or(0.0)));
+        on_update(&stats);
+        all.push(stats);
+    }
+    Ok(all)
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct VariationEval {
+    pub variation: usize,
+    pub id: String,
+    pub episodes: u64,
+    pub success_rate: f64,
+    pub mean_return: f64,
+}
+
+/// Success rate of the deterministic policy on each variation over `episodes` seeded episodes
+/// (episode e of variation v uses seed hash(seed, v, e)), variations in parallel.
+pub fn evaluate(
+    agent: &gsl_rl::Agent,
+    suite: Arc<FaucetSuite>,
+    task: &TaskConfig,
+    variations: &[usize],
+    episodes: u64,
+    seed: u64,
+) -> Result<Vec<VariationEval>> {
+    variations
+        .par_iter()
+        .map(|&v| {
+            let mut env = TurnFaucet::new(suite.clone(), task.clone());
+            let (mut ok, mut ret) = (0u64, 0.0f64);
+            for e in 0..episodes {
+                let mut obs = env.reset(seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e, v)?;
+                loop {
+                    let s = env.step(&agent.act_deterministic(&obs))?;
+                    ret += f64::from(s.reward);
+                    obs = s.obs;
+                    // An evaluation (or demo) episode ends at its first success.
+                    if s.info.success || s.terminated || s.truncated {
+                        ok += u64::from(s.info.success);
+                        break;
+                    }
+                }
+            }
+            let n = episodes.max(1) as f64;
+            Ok(VariationEval {
+                variation: v,
+                id: suite.variations[v].id.clone(),
+                episodes,
+                success_rate: ok as f64 / n,
+                mean_return: ret / n,
+            })
+        })
+        .collect()
+}
