@@ -14,6 +14,8 @@ struct Cli {
 enum Command {
     /// The whole GSL-PCD pipeline in a run directory (resumes an existing one).
     Run(run::RunArgs),
+    /// The paper's comparison of partitions (random-4/6/8, k-means, balanced) over seeds.
+    Experiment(run::RunArgs),
     /// Write report.md and plots for a run directory (finished or still running).
     Report {
         /// The run directory.
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => run::run(args),
+        Command::Experiment(args) => run::experiment(args),
         Command::Report { dir } => {
             gsl::report::write(dir).map(|_| println!("wrote {}", dir.join("report.md").display()))
         }

@@ -210,10 +210,14 @@ pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {
         let none: Vec<&str> = d.iter().filter(|r| r.episodes == 0).map(|r| r.id.as_str()).collect();
         let _ = writeln!(
             s,
-            "## Demonstrations\n\n{eps} successful episodes ({} samples) over {} variations; none for {}.\n",
+            "## Demonstrations\n\n{eps} successful episodes ({} samples) over {} variations; {}.\n",
             d.iter().map(|r| r.samples).sum::<usize>(),
             d.len(),
-            if none.is_empty() { "no variation".to_string() } else { none.join(", ") }
+            if none.is_empty() {
+                "none missing".to_string()
+            } else {
+                format!("none for {}", none.join(", "))
+            }
         );
     }
     if let Some(e) = &v.eval {

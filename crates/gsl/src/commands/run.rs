@@ -51,13 +51,14 @@ impl RunArgs {
         Ok(Some(cfg))
     }
 
-    pub fn dir(&self) -> PathBuf {
+    /// The run directory, by default `runs/<prefix><preset>`.
+    pub fn dir(&self, prefix: &str) -> PathBuf {
         self.run_dir.clone().unwrap_or_else(|| {
             let preset = match self.preset.unwrap_or(Preset::Quick) {
                 Preset::Quick => "quick",
                 Preset::Paper => "paper",
             };
-            PathBuf::from("runs").join(preset)
+            PathBuf::from("runs").join(format!("{prefix}{preset}"))
         })
     }
 }
@@ -68,7 +69,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         print!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml());
         return Ok(());
     }
-    let dir = args.dir();
+    let dir = args.dir("");
     let mut run = Run::open(&dir, requested, Progress::new(args.quiet || args.json))?;
     if let Some(j) = args.jobs {
         run.cfg.executor.jobs = j;
@@ -103,12 +104,33 @@ fn print_summary(s: &RunSummary) {
         "selected variations: generalist {} -> specialists {} -> fine-tuned {}",
         pct(s.selected_generalist),
         pct(s.selected_specialists),
-        pct(s.selected_final)
+        s.selected_final.map_or("-".into(), pct)
     );
-    println!(
-        "fine-tuned on all: mean {} median {} ({} demo episodes)",
-        pct(s.final_all.mean),
-        pct(s.final_all.median),
-        s.demo_episodes
-    );
+    if let (Some(f), Some(d)) = (&s.final_all, s.demo_episodes) {
+        println!("fine-tuned on all: mean {} median {} ({d} demo episodes)", pct(f.mean), pct(f.median));
+    }
+}
+
+/// `gsl experiment`: the paper's partition comparison from one shared generalist.
+pub fn experiment(args: &RunArgs) -> Result<()> {
+    let requested = args.requested()?;
+    if args.print_config {
+        print!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml());
+        return Ok(());
+    }
+    let dir = args.dir("experiment-");
+    let t0 = std::time::Instant::now();
+    let md = crate::pipeline::experiment::run_experiment(
+        &dir,
+        requested,
+        Progress::new(args.quiet || args.json),
+        args.jobs,
+    )?;
+    if args.json {
+        print!("{}", std::fs::read_to_string(dir.join("experiment.json"))?);
+    } else {
+        print!("{md}");
+        println!("\nexperiment directory {} ({:.0} s)", dir.display(), t0.elapsed().as_secs_f64());
+    }
+    Ok(())
 }

@@ -94,6 +94,9 @@ pub struct PartitionSection {
     /// Number of specialists.
     pub k: usize,
     pub encoder: EncoderName,
+    /// Precomputed features (.npy with its .ids.csv, or .csv with an id column) with a row for
+    /// every selected variation's id, instead of the encoder ("" = compute with `encoder`).
+    pub features: PathBuf,
     /// Points sampled from each faucet's surface.
     pub points: usize,
     /// L2-normalise the features before PCA (the paper: yes).
@@ -111,6 +114,7 @@ impl Default for PartitionSection {
             method: Method::BalancedGreedy,
             k: 4,
             encoder: EncoderName::Pointnet2,
+            features: PathBuf::new(),
             points: 10_000,
             normalize: true,
             pca_dims: 2,
@@ -185,6 +189,56 @@ impl Default for ExecutorConfig {
     }
 }
 
+/// `gsl experiment`: partitioning arms compared from one shared generalist (ignored by `gsl run`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    /// "<method>-<k>" for method in random, kmeans, balanced-greedy, balanced-optimal.
+    pub arms: Vec<String>,
+    /// Seeds per arm (root seeds seed, seed+1, ...).
+    pub seeds: usize,
+    /// Also run demos, the DAPG fine-tune and the final evaluation for every arm and seed.
+    pub finetune: bool,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        ExperimentConfig {
+            arms: ["random-4", "random-6", "random-8", "kmeans-4", "balanced-greedy-4", "balanced-optimal-4"]
+                .map(String::from)
+                .to_vec(),
+            seeds: 3,
+            finetune: true,
+        }
+    }
+}
+
+/// One arm of an experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Arm {
+    pub method: Method,
+    pub k: usize,
+}
+
+impl std::str::FromStr for Arm {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Arm, String> {
+        let bad = || format!("arm '{s}': expected <method>-<k>, like random-4 or balanced-greedy-4");
+        let (m, k) = s.rsplit_once('-').ok_or_else(bad)?;
+        let k: usize = k.parse().map_err(|_| bad())?;
+        if k == 0 {
+            return Err(format!("arm '{s}': k must be at least 1"));
+        }
+        Ok(Arm { method: m.parse().map_err(|e: String| format!("arm '{s}': {e}"))?, k })
+    }
+}
+
+impl std::fmt::Display for Arm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}-{}", self.method, self.k)
+    }
+}
+
 /// A whole GSL-PCD run. Defaults are the paper's (`Preset::Paper`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -203,6 +257,7 @@ pub struct RunConfig {
     pub finetune: FinetuneConfig,
     pub final_eval: EvalConfig,
     pub executor: ExecutorConfig,
+    pub experiment: ExperimentConfig,
 }
 
 impl Default for RunConfig {
@@ -220,6 +275,7 @@ impl Default for RunConfig {
             finetune: FinetuneConfig::default(),
             final_eval: EvalConfig::default(),
             executor: ExecutorConfig::default(),
+            experiment: ExperimentConfig::default(),
         }
     }
 }
@@ -239,6 +295,11 @@ impl RunConfig {
                 c.demos = DemosConfig { per_variation: 5, max_episodes: 20 };
                 c.finetune.steps = 200_000;
                 c.final_eval.episodes = 20;
+                c.experiment.arms =
+                    ["random-3", "random-5", "kmeans-3", "balanced-greedy-3", "balanced-optimal-3"]
+                        .map(String::from)
+                        .to_vec();
+                c.experiment.seeds = 2;
                 c
             }
         }
@@ -263,14 +324,30 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    pub fn arms(&self) -> Result<Vec<Arm>> {
+        if self.experiment.arms.is_empty() {
+            bail!("[experiment] arms is empty");
+        }
+        self.experiment
+            .arms
+            .iter()
+            .map(|a| a.parse().map_err(|e: String| anyhow::anyhow!("[experiment] {e}")))
+            .collect()
+    }
+
     /// The resolved config as written to a run directory.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("serialisable")
     }
 
-    /// Two configs describe the same run (everything but the executor).
+    /// Two configs describe the same run: everything but the executor (where jobs run) and the
+    /// experiment's arm list (arms may be added to an experiment later).
     pub fn same_run(&self, other: &RunConfig) -> bool {
-        let strip = |c: &RunConfig| RunConfig { executor: ExecutorConfig::default(), ..c.clone() };
+        let strip = |c: &RunConfig| RunConfig {
+            executor: ExecutorConfig::default(),
+            experiment: ExperimentConfig::default(),
+            ..c.clone()
+        };
         strip(self) == strip(other)
     }
 
@@ -301,6 +378,10 @@ impl RunConfig {
         ];
         if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
             bail!("{msg}");
+        }
+        self.arms()?;
+        if self.experiment.seeds == 0 {
+            bail!("[experiment] seeds must be at least 1");
         }
         Ok(())
     }
@@ -366,5 +447,18 @@ mod tests {
         assert_ne!(stream_seed(0, "specialist-0"), stream_seed(0, "specialist-1"));
         assert_ne!(stream_seed(0, "generalist"), stream_seed(1, "generalist"));
         assert_eq!(stream_seed(7, "eval"), stream_seed(7, "eval"));
+    }
+
+    #[test]
+    fn arms_parse_and_bad_ones_are_named() {
+        let a: Arm = "balanced-greedy-4".parse().unwrap();
+        assert_eq!((a.method, a.k), (Method::BalancedGreedy, 4));
+        assert_eq!(a.to_string(), "balanced-greedy-4");
+        for bad in ["random", "spectral-4", "kmeans-0", "kmeans-x"] {
+            let e =
+                RunConfig::parse_over(RunConfig::default(), &format!("[experiment]\narms = [\"{bad}\"]\n"))
+                    .unwrap_err();
+            assert!(format!("{e:#}").contains(bad), "{e:#}");
+        }
     }
 }

@@ -13,6 +13,7 @@
 //! to a temporary name and renamed, so a kill at any moment loses at most one update.
 
 pub mod config;
+pub mod experiment;
 pub mod progress;
 
 use crate::commands::features::{compute as compute_features, Encoder, Geometry};
@@ -108,6 +109,8 @@ impl EvalTable {
 /// What the partition phase decided.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PartitionRecord {
+    /// Where the features came from: the encoder's name or the features file.
+    pub features: String,
     /// The generalist's median success rate that selection compared against.
     pub median: f64,
     /// Selected variations (suite indices), in suite order.
@@ -155,9 +158,12 @@ pub struct RunSummary {
     /// Mean success on the selected variations: generalist, specialists, fine-tuned policy.
     pub selected_generalist: f64,
     pub selected_specialists: f64,
-    pub selected_final: f64,
-    pub final_all: SuccessStats,
-    pub demo_episodes: usize,
+    /// Each specialist's mean success on its own group.
+    pub specialist_success: Vec<f64>,
+    /// After the fine-tune (absent when an experiment arm stops at the specialists).
+    pub selected_final: Option<f64>,
+    pub final_all: Option<SuccessStats>,
+    pub demo_episodes: Option<usize>,
 }
 
 pub fn phase_names(k: usize) -> Vec<String> {
@@ -240,29 +246,38 @@ impl Run {
 
     /// Runs every phase not yet done, in order, and returns the summary.
     pub fn execute(&self) -> Result<RunSummary> {
+        self.execute_with(true)
+    }
+
+    /// Every phase, or only those up to the specialists (`finetune` false: an experiment arm
+    /// that compares partitions by specialist success alone).
+    pub fn execute_with(&self, finetune: bool) -> Result<RunSummary> {
         self.generalist()?;
         let table = self.eval()?;
         let part = self.partition(&table)?;
         let specialists = self.specialists(&part)?;
-        let demos = self.demos(&part)?;
-        self.finetune(&demos)?;
-        let fin = self.final_eval()?;
         let selected = &part.selected;
-        let spec_mean = {
-            let rates: Vec<f64> =
-                specialists.iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
-            rates.iter().sum::<f64>() / rates.len().max(1) as f64
-        };
-        let summary = RunSummary {
+        let rates: Vec<f64> =
+            specialists.iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
+        let mut summary = RunSummary {
             generalist: table.stats,
             selected: selected.len(),
             group_sizes: part.groups.iter().map(Vec::len).collect(),
             selected_generalist: table.mean_over(selected),
-            selected_specialists: spec_mean,
-            selected_final: fin.mean_over(selected),
-            final_all: fin.stats,
-            demo_episodes: demos.num_episodes(),
+            selected_specialists: rates.iter().sum::<f64>() / rates.len().max(1) as f64,
+            specialist_success: specialists.iter().map(|s| s.mean_success).collect(),
+            selected_final: None,
+            final_all: None,
+            demo_episodes: None,
         };
+        if finetune {
+            let demos = self.demos(&part)?;
+            self.finetune(&demos)?;
+            let fin = self.final_eval()?;
+            summary.selected_final = Some(fin.mean_over(selected));
+            summary.final_all = Some(fin.stats);
+            summary.demo_episodes = Some(demos.num_episodes());
+        }
         write_json(&self.dir.join("summary.json"), &summary)?;
         Ok(summary)
     }
@@ -290,6 +305,8 @@ impl Run {
         let mut ppo = if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
             let (ppo, _) = Ppo::load(&dir)?;
             ppo.check_dims(&dir, venv.obs_dim(), venv.action_dim())?;
+            self.progress
+                .say(&format!("{name}: resuming at step {} (update {})", ppo.global_step, ppo.update));
             ppo
         } else {
             let mut ppo = Ppo::new(self.cfg.ppo.clone(), venv.obs_dim(), venv.action_dim(), 1.0, seed)?;
@@ -411,28 +428,16 @@ impl Run {
             p.method,
             p.k
         ));
-        let objects: Vec<(String, Geometry)> = selected
-            .iter()
-            .map(|&v| {
-                let var = &self.suite.variations[v];
-                let m = gsl_env::faucet::surface_mesh(&var.object);
-                (
-                    var.id.clone(),
-                    Geometry::Surface(gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles }),
-                )
-            })
-            .collect();
-        let encoder = match p.encoder {
-            EncoderName::Pointnet2 => Encoder::Pointnet2,
-            EncoderName::ShapeHist => Encoder::ShapeHist,
+        let ids: Vec<String> = selected.iter().map(|&v| self.suite.variations[v].id.clone()).collect();
+        let (feats, source) = if p.features.as_os_str().is_empty() {
+            (self.encode(&selected)?, format!("{:?}", p.encoder).to_lowercase())
+        } else {
+            (features_from_file(&p.features, &ids)?, p.features.display().to_string())
         };
-        let seed = stream_seed(self.cfg.seed, "features");
-        let feats = compute_features(&objects, encoder, None, p.points, seed)?;
         let (n, d) = (feats.len(), feats[0].len());
-        let flat: Vec<f64> = feats.iter().flat_map(|f| f.iter().map(|&v| f64::from(v))).collect();
+        let flat: Vec<f64> = feats.concat();
         std::fs::create_dir_all(&dir)?;
         let npy = dir.join("features.npy");
-        let ids: Vec<String> = objects.iter().map(|(id, _)| id.clone()).collect();
         write_atomic(&npy, &npy_bytes(n, d, &flat)?)?;
         write_atomic(&ids_sidecar(&npy), &ids_csv_bytes(&ids))?;
         let points = Points::new(n, d, flat).context("features")?;
@@ -450,6 +455,7 @@ impl Run {
             .map(|g| selected.iter().zip(&labels).filter(|(_, &l)| l == g).map(|(&v, _)| v).collect())
             .collect();
         let record = PartitionRecord {
+            features: source,
             median: table.stats.median,
             selected_ids: ids,
             selected,
@@ -464,6 +470,29 @@ impl Run {
         write_json(&dir.join(PARTITION_FILE), &record)?;
         self.mark_done(name)?;
         Ok(record)
+    }
+
+    /// Encoder features of some variations' surface point clouds.
+    fn encode(&self, variations: &[usize]) -> Result<Vec<Vec<f64>>> {
+        let p = &self.cfg.partition;
+        let objects: Vec<(String, Geometry)> = variations
+            .iter()
+            .map(|&v| {
+                let var = &self.suite.variations[v];
+                let m = gsl_env::faucet::surface_mesh(&var.object);
+                (
+                    var.id.clone(),
+                    Geometry::Surface(gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles }),
+                )
+            })
+            .collect();
+        let encoder = match p.encoder {
+            EncoderName::Pointnet2 => Encoder::Pointnet2,
+            EncoderName::ShapeHist => Encoder::ShapeHist,
+        };
+        let feats =
+            compute_features(&objects, encoder, None, p.points, stream_seed(self.cfg.seed, "features"))?;
+        Ok(feats.into_iter().map(|f| f.into_iter().map(f64::from).collect()).collect())
     }
 
     /// Trains every specialist not yet done, `executor.jobs` at a time, and evaluates each on
@@ -577,6 +606,22 @@ impl Run {
     pub fn final_eval(&self) -> Result<EvalTable> {
         self.eval_phase("final-eval", "finetune", self.cfg.final_eval.episodes)
     }
+}
+
+/// The rows of a features file for these ids, in their order; a missing id is an error.
+fn features_from_file(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>> {
+    let t = crate::feature_file::load(path).context("[partition] features")?;
+    ids.iter()
+        .map(|id| {
+            let row = t.ids.iter().position(|x| x == id).with_context(|| {
+                format!(
+                    "[partition] features: {} has no row for {id} (ids must match the suite's)",
+                    path.display()
+                )
+            })?;
+            Ok(t.points.row(row).to_vec())
+        })
+        .collect()
 }
 
 fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> String {

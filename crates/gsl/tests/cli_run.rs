@@ -1,0 +1,272 @@
+//! `gsl run` and `gsl report` as a user runs them: a tiny config goes through every phase; a
+//! run killed with SIGKILL at several points and resumed ends exactly where an uninterrupted
+//! one does; bad configs and damaged run directories are clear errors.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn gsl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gsl"))
+}
+
+fn p(d: &Path) -> &str {
+    d.to_str().unwrap()
+}
+
+fn ok(out: Output) -> Output {
+    assert!(out.status.success(), "gsl failed: {}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+fn err(out: Output, needles: &[&str]) {
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {e}");
+    for n in needles {
+        assert!(e.contains(n), "{e:?} should mention {n:?}");
+    }
+}
+
+/// Every phase with a few thousand steps on 4 faucets; an easy target (5% of the joint range)
+/// so that some episodes succeed and the demo phase has something to collect.
+const TINY: &str = r#"
+[task]
+target_fraction = 0.05
+[suite]
+size = 4
+[ppo]
+num_envs = 4
+steps_per_collect = 2000
+minibatch_size = 200
+epochs = 10
+[generalist]
+steps = 30000
+[eval]
+episodes = 5
+[partition]
+selection = "all"
+k = 2
+points = 1000
+[specialist]
+steps = 6000
+[demos]
+per_variation = 2
+max_episodes = 10
+[finetune]
+steps = 6000
+[final_eval]
+episodes = 5
+"#;
+
+fn tiny_config(dir: &Path) -> PathBuf {
+    let c = dir.join("tiny.toml");
+    std::fs::write(&c, TINY).unwrap();
+    c
+}
+
+fn run_args<'a>(cfg: &'a Path, run: &'a Path) -> Vec<&'a str> {
+    vec!["run", "--config", p(cfg), "--run-dir", p(run), "--jobs", "2", "--quiet"]
+}
+
+const PHASES: [&str; 8] =
+    ["generalist", "eval", "partition", "specialist-0", "specialist-1", "demos", "finetune", "final-eval"];
+
+/// The files whose bytes define a run's result (metrics.csv holds timings, so only its
+/// learning columns are compared).
+fn result_files(run: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for ph in PHASES {
+        let d = run.join("phases").join(ph);
+        for f in
+            ["checkpoint.safetensors", "table.json", "partition.json", "result.json", "demos.safetensors"]
+        {
+            if let Ok(b) = std::fs::read(d.join(f)) {
+                out.push((format!("{ph}/{f}"), b));
+            }
+        }
+        if let Ok(m) = std::fs::read_to_string(d.join("metrics.csv")) {
+            let learning: String =
+                m.lines().map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n").collect();
+            out.push((format!("{ph}/metrics.csv"), learning.into_bytes()));
+        }
+    }
+    out
+}
+
+#[test]
+fn tiny_run_goes_through_every_phase_and_reports_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, run) = (tiny_config(dir.path()), dir.path().join("run"));
+    let mut args = run_args(&cfg, &run);
+    args.push("--json");
+    let out = ok(gsl().args(&args).output().unwrap());
+    let s: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["selected"], 4);
+    assert_eq!(s["group_sizes"], serde_json::json!([2, 2]));
+    assert_eq!(s["generalist"]["count"], 4);
+    assert!(s["demo_episodes"].as_u64().unwrap() >= 1);
+    for ph in PHASES {
+        assert!(run.join("phases").join(ph).join("DONE").exists(), "{ph} not done");
+    }
+    // The resolved config holds every default, and reads back as the same run.
+    let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    for key in [
+        "[generalist]",
+        "plateau_window",
+        "[finetune.dapg]",
+        "lambda1",
+        "[executor]",
+        "target_fraction = 0.05",
+    ] {
+        assert!(resolved.contains(key), "config.toml lacks {key}");
+    }
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    for part in ["Table 1", "Table 2", "| group |", "Demonstrations", "Per variation", "learning_curves.png"]
+    {
+        assert!(report.contains(part), "report lacks {part}");
+    }
+    for png in ["learning_curves.png", "success_per_variation.png", "feature_plane.png", "groups_gallery.png"]
+    {
+        let b = std::fs::read(run.join(png)).unwrap();
+        assert_eq!(&b[1..4], b"PNG", "{png}");
+    }
+    // A finished run re-run does nothing new and reports the same numbers.
+    let before = result_files(&run);
+    let again = ok(gsl().args(&args).output().unwrap());
+    assert_eq!(serde_json::from_slice::<Value>(&again.stdout).unwrap(), s);
+    assert_eq!(result_files(&run), before);
+}
+
+/// Starts `gsl run`, waits until `ready` holds for the run directory, and kills it (SIGKILL).
+fn kill_when(args: &[&str], run: &Path, ready: impl Fn(&Path) -> bool) {
+    let mut child = gsl().args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let t0 = Instant::now();
+    while !ready(run) {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the run ended ({status}) before the kill point");
+        }
+        assert!(t0.elapsed() < Duration::from_secs(300), "kill point never reached");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+fn metrics_rows(run: &Path, phase: &str) -> usize {
+    std::fs::read_to_string(run.join("phases").join(phase).join("metrics.csv"))
+        .map_or(0, |m| m.lines().count().saturating_sub(1))
+}
+
+#[test]
+fn a_run_killed_anywhere_resumes_to_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny_config(dir.path());
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    ok(gsl().args(run_args(&cfg, &a)).output().unwrap());
+    let args = run_args(&cfg, &b);
+    // Mid-generalist, mid-specialist, and in the fine-tune.
+    kill_when(&args, &b, |r| metrics_rows(r, "generalist") >= 5);
+    kill_when(&args, &b, |r| metrics_rows(r, "specialist-1") >= 1 || metrics_rows(r, "specialist-0") >= 1);
+    kill_when(&args, &b, |r| r.join("phases/finetune/checkpoint.safetensors").exists());
+    // Resumed without the config (the run directory has its own), from the fine-tune's last
+    // checkpoint rather than from scratch.
+    let last = ok(gsl().args(["run", "--run-dir", p(&b), "--jobs", "2"]).output().unwrap());
+    let log = String::from_utf8_lossy(&last.stderr);
+    assert!(log.contains("finetune: resuming at step") && !log.contains("generalist  "), "{log}");
+    let (ra, rb) = (result_files(&a), result_files(&b));
+    assert_eq!(ra.iter().map(|f| &f.0).collect::<Vec<_>>(), rb.iter().map(|f| &f.0).collect::<Vec<_>>());
+    for ((name, x), (_, y)) in ra.iter().zip(&rb) {
+        assert!(x == y, "{name} differs between the uninterrupted and the killed-and-resumed run");
+    }
+}
+
+#[test]
+fn bad_configs_and_damaged_runs_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[specialist]\nstep = 10\n").unwrap();
+    err(
+        gsl().args(["run", "--config", p(&bad), "--run-dir", p(&d.join("x"))]).output().unwrap(),
+        &["bad.toml", "unknown field `step`"],
+    );
+    assert!(!d.join("x").exists(), "a rejected config left a run directory");
+    std::fs::write(&bad, "[partition]\nk = 0\n").unwrap();
+    err(
+        gsl().args(["run", "--config", p(&bad), "--run-dir", p(&d.join("x"))]).output().unwrap(),
+        &["k must be at least 1"],
+    );
+    std::fs::write(&bad, "[partition]\nk = 5\n[suite]\nsize = 4\n[generalist]\nsteps = 8000\n[ppo]\nnum_envs = 4\nsteps_per_collect = 4000\nepochs = 1\n[eval]\nepisodes = 1\n").unwrap();
+    err(
+        gsl().args(["run", "--config", p(&bad), "--run-dir", p(&d.join("k")), "--quiet"]).output().unwrap(),
+        &["fewer than k = 5"],
+    );
+    // A missing features file, and one without a row for a selected variation.
+    let cfg = tiny_config(d);
+    let feats = d.join("feats.csv");
+    std::fs::write(&feats, "id,a,b\nfaucet-0000,1,2\nfaucet-0001,2,1\n").unwrap();
+    for (name, file, needle) in
+        [("nofile", d.join("none.npy"), "none.npy"), ("norow", feats.clone(), "has no row for faucet-0002")]
+    {
+        let c = d.join(format!("{name}.toml"));
+        let text = TINY
+            .replace("points = 1000", &format!("points = 1000\nfeatures = \"{}\"", file.display()))
+            .replace("steps = 30000", "steps = 2000");
+        std::fs::write(&c, text).unwrap();
+        err(
+            gsl()
+                .args(["run", "--config", p(&c), "--run-dir", p(&d.join(name)), "--quiet"])
+                .output()
+                .unwrap(),
+            &[needle],
+        );
+        assert!(!d.join(name).join("phases/partition/DONE").exists());
+    }
+    // A run directory made by another config.
+    let run = d.join("r");
+    ok(gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]).output().unwrap());
+    err(
+        gsl().args(["run", "--preset", "quick", "--run-dir", p(&run)]).output().unwrap(),
+        &["was made by another config"],
+    );
+    // A damaged finished phase names its file.
+    std::fs::remove_file(run.join("phases/partition/partition.json")).unwrap();
+    err(gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(), &["partition.json"]);
+    err(gsl().args(["report", p(&d.join("nothing"))]).output().unwrap(), &["not a run directory"]);
+}
+
+#[test]
+fn an_experiment_shares_one_generalist_and_tabulates_every_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("exp.toml");
+    let text = TINY.replace("steps = 30000", "steps = 4000")
+        + "[experiment]\narms = [\"random-2\", \"balanced-greedy-2\"]\nseeds = 2\nfinetune = false\n";
+    std::fs::write(&cfg, text).unwrap();
+    let exp = dir.path().join("exp");
+    let out = ok(gsl()
+        .args(["experiment", "--config", p(&cfg), "--run-dir", p(&exp), "--quiet"])
+        .output()
+        .unwrap());
+    let md = String::from_utf8_lossy(&out.stdout);
+    assert!(md.contains("Table 2") && md.contains("Table 3"), "{md}");
+    let gen = std::fs::read(exp.join("shared/phases/generalist/checkpoint.safetensors")).unwrap();
+    for arm in ["random-2", "balanced-greedy-2"] {
+        assert!(md.contains(&format!("| {arm} | 2 |")), "{md}");
+        for s in 0..2 {
+            let run = exp.join("arms").join(arm).join(format!("seed-{s}"));
+            let copied = std::fs::read(run.join("phases/generalist/checkpoint.safetensors")).unwrap();
+            assert!(copied == gen, "{arm} seed {s} trained its own generalist");
+            assert!(run.join("phases/specialist-1/DONE").exists());
+            assert!(!run.join("phases/finetune").exists(), "finetune = false still fine-tuned");
+        }
+    }
+    let results: Value =
+        serde_json::from_slice(&std::fs::read(exp.join("experiment.json")).unwrap()).unwrap();
+    assert_eq!(results.as_array().unwrap().len(), 4);
+    // Re-running finds everything done and writes the same tables.
+    let table = std::fs::read_to_string(exp.join("experiment.md")).unwrap();
+    assert!(md.contains(&table));
+    ok(gsl().args(["experiment", "--run-dir", p(&exp), "--quiet"]).output().unwrap());
+    assert_eq!(std::fs::read_to_string(exp.join("experiment.md")).unwrap(), table);
+}
