@@ -16,6 +16,8 @@ enum Command {
     Run(run::RunArgs),
     /// The paper's comparison of partitions (random-4/6/8, k-means, balanced) over seeds.
     Experiment(run::RunArgs),
+    /// Train one specialist of a run (what a Slurm array task runs).
+    Specialist(run::SpecialistArgs),
     /// Write report.md and plots for a run directory (finished or still running).
     Report {
         /// The run directory.
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => run::experiment(args),
+        Command::Specialist(args) => run::specialist(args),
         Command::Report { dir } => {
             gsl::report::write(dir).map(|_| println!("wrote {}", dir.join("report.md").display()))
         }

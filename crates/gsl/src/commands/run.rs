@@ -1,6 +1,6 @@
 //! `gsl run`: the whole GSL-PCD pipeline in a run directory, resumable at any point.
 
-use crate::pipeline::config::{Preset, RunConfig};
+use crate::pipeline::config::{ExecutorKind, Preset, RunConfig};
 use crate::pipeline::progress::Progress;
 use crate::pipeline::{Run, RunSummary};
 use anyhow::Result;
@@ -20,9 +20,12 @@ pub struct RunArgs {
     /// Root seed.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Specialists trained at once (default: one per core).
+    /// Specialists trained at once by the local executor (default: one per core).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Where specialists run: this machine or a Slurm job array (overrides [executor] kind).
+    #[arg(long, value_enum)]
+    pub executor: Option<ExecutorKind>,
     /// Print the resolved config and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -73,6 +76,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut run = Run::open(&dir, requested, Progress::new(args.quiet || args.json))?;
     if let Some(j) = args.jobs {
         run.cfg.executor.jobs = j;
+    }
+    if let Some(e) = args.executor {
+        run.cfg.executor.kind = e;
     }
     let t0 = std::time::Instant::now();
     let summary = run.execute()?;
@@ -125,6 +131,7 @@ pub fn experiment(args: &RunArgs) -> Result<()> {
         requested,
         Progress::new(args.quiet || args.json),
         args.jobs,
+        args.executor,
     )?;
     if args.json {
         print!("{}", std::fs::read_to_string(dir.join("experiment.json"))?);
@@ -132,5 +139,32 @@ pub fn experiment(args: &RunArgs) -> Result<()> {
         print!("{md}");
         println!("\nexperiment directory {} ({:.0} s)", dir.display(), t0.elapsed().as_secs_f64());
     }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SpecialistArgs {
+    /// The run directory (shared with the driver).
+    #[arg(long, value_name = "DIR")]
+    pub run_dir: PathBuf,
+    /// Which specialist (0-based group index).
+    #[arg(long)]
+    pub index: usize,
+}
+
+/// `gsl specialist`: trains and evaluates exactly one specialist of a run (what each Slurm
+/// array task runs); resumes from its own checkpoint.
+pub fn specialist(args: &SpecialistArgs) -> Result<()> {
+    if !args.run_dir.join(crate::pipeline::CONFIG_FILE).exists() {
+        anyhow::bail!("{}: not a run directory (no config.toml)", args.run_dir.display());
+    }
+    let run = Run::open(&args.run_dir, None, Progress::new(false))?;
+    let r = run.specialist_task(args.index)?;
+    println!(
+        "specialist-{}: mean success {:.1}% on {} variations",
+        r.index,
+        100.0 * r.mean_success,
+        r.variations.len()
+    );
     Ok(())
 }

@@ -171,6 +171,9 @@ pub enum ExecutorKind {
     /// Specialists as threads of this process.
     #[default]
     Local,
+    /// Specialists as one `sbatch` job array on a Slurm cluster (the run directory must be on a
+    /// filesystem the nodes share).
+    Slurm,
 }
 
 /// Where the independent jobs (specialists) run. Not part of a run's identity: results are the
@@ -179,13 +182,51 @@ pub enum ExecutorKind {
 #[serde(deny_unknown_fields, default)]
 pub struct ExecutorConfig {
     pub kind: ExecutorKind,
-    /// Specialists trained at once (0 = one per core).
+    /// Specialists trained at once by the local executor (0 = one per core).
     pub jobs: usize,
+    pub slurm: SlurmConfig,
 }
 
 impl Default for ExecutorConfig {
     fn default() -> Self {
-        ExecutorConfig { kind: ExecutorKind::Local, jobs: 0 }
+        ExecutorConfig { kind: ExecutorKind::Local, jobs: 0, slurm: SlurmConfig::default() }
+    }
+}
+
+/// `sbatch` settings for the Slurm executor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SlurmConfig {
+    /// `--partition` ("" = the cluster's default).
+    pub partition: String,
+    /// `--account` ("" = none).
+    pub account: String,
+    /// `--time`, e.g. "04:00:00" ("" = the partition's limit).
+    pub time: String,
+    /// `--cpus-per-task`; also the task's thread count.
+    pub cpus_per_task: usize,
+    /// Further `sbatch` options, one per element, e.g. ["--mem=8G", "--qos=short"].
+    pub extra_args: Vec<String>,
+    /// Times a failed task is resubmitted (it resumes from its own last checkpoint).
+    pub max_retries: usize,
+    /// Seconds between polls of squeue/sacct.
+    pub poll_seconds: f64,
+    /// The `gsl` the tasks run ("" = this executable).
+    pub gsl: String,
+}
+
+impl Default for SlurmConfig {
+    fn default() -> Self {
+        SlurmConfig {
+            partition: String::new(),
+            account: String::new(),
+            time: String::new(),
+            cpus_per_task: 2,
+            extra_args: Vec::new(),
+            max_retries: 2,
+            poll_seconds: 5.0,
+            gsl: String::new(),
+        }
     }
 }
 

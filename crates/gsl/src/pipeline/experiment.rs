@@ -3,7 +3,7 @@
 //! under `arms/<arm>/seed-<s>/` that starts from copies of those two phases, so the arms differ
 //! only in how the selected variations are split. Each arm run resumes like any run.
 
-use super::config::RunConfig;
+use super::config::{ExecutorKind, RunConfig};
 use super::progress::Progress;
 use super::{Run, RunSummary, DONE_FILE};
 use crate::fsio::write_atomic;
@@ -55,10 +55,14 @@ pub fn run_experiment(
     requested: Option<RunConfig>,
     progress: Progress,
     jobs: Option<usize>,
+    executor: Option<ExecutorKind>,
 ) -> Result<String> {
     let mut shared = Run::open(&dir.join("shared"), requested, progress.clone())?;
     if let Some(j) = jobs {
         shared.cfg.executor.jobs = j;
+    }
+    if let Some(e) = executor {
+        shared.cfg.executor.kind = e;
     }
     let base = shared.cfg.clone();
     let arms = base.arms()?;

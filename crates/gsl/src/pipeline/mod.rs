@@ -15,6 +15,7 @@
 pub mod config;
 pub mod experiment;
 pub mod progress;
+pub mod slurm;
 
 use crate::commands::features::{compute as compute_features, Encoder, Geometry};
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
@@ -495,9 +496,17 @@ impl Run {
         Ok(feats.into_iter().map(|f| f.into_iter().map(f64::from).collect()).collect())
     }
 
-    /// Trains every specialist not yet done, `executor.jobs` at a time, and evaluates each on
-    /// its own group.
+    /// Trains every specialist not yet done (on this machine, `executor.jobs` at a time, or as
+    /// a Slurm job array) and evaluates each on its own group.
     pub fn specialists(&self, part: &PartitionRecord) -> Result<Vec<SpecialistRecord>> {
+        if self.cfg.executor.kind == config::ExecutorKind::Slurm {
+            let indices: Vec<usize> = (0..part.groups.len()).collect();
+            slurm::run_specialists(self, &indices)?;
+            return indices
+                .iter()
+                .map(|&i| read_json(&self.phase_dir(&format!("specialist-{i}")).join("result.json")))
+                .collect();
+        }
         let gen = self.load_agent("generalist")?;
         let jobs = match self.cfg.executor.jobs {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -511,6 +520,19 @@ impl Run {
                 .map(|(i, group)| self.specialist(i, group.clone(), &gen))
                 .collect::<Result<Vec<_>>>()
         })
+    }
+
+    /// One specialist, as a Slurm array task runs it (`gsl specialist`): needs the generalist
+    /// and the partition done, writes only `phases/specialist-<index>/`.
+    pub fn specialist_task(&self, index: usize) -> Result<SpecialistRecord> {
+        if !self.is_done("partition") {
+            bail!("{}: the partition phase is not done; specialists come after it", self.dir.display());
+        }
+        let part: PartitionRecord = read_json(&self.phase_dir("partition").join(PARTITION_FILE))?;
+        let group = part.groups.get(index).cloned().with_context(|| {
+            format!("specialist {index} does not exist (the partition has {} groups)", part.groups.len())
+        })?;
+        self.specialist(index, group, &self.load_agent("generalist")?)
     }
 
     fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {

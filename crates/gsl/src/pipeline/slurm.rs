@@ -1,0 +1,302 @@
+//! The Slurm executor: the specialists of a run as one `sbatch` job array, one array task per
+//! specialist, each running `gsl specialist --run-dir D --index K` (which trains and evaluates
+//! exactly that specialist and writes only `phases/specialist-K/`). The driver records the job
+//! ids in `phases/slurm.json`, polls `squeue` and `sacct` (never sleeping blind for a task's
+//! length), resubmits failed tasks up to `max_retries` times (a task resumes from its own last
+//! checkpoint), and returns when every specialist has its DONE marker. A killed driver run
+//! again waits on the job ids still queued or running and submits only what is missing.
+
+use super::config::SlurmConfig;
+use super::{Run, DONE_FILE};
+use crate::fsio::write_atomic;
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+pub const STATE_FILE: &str = "slurm.json";
+
+/// What the driver remembers between invocations.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct SlurmState {
+    /// Per specialist index: the Slurm job ids it was submitted under, oldest first.
+    pub submissions: BTreeMap<usize, Vec<String>>,
+}
+
+/// A task's state as Slurm reports it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TaskState {
+    Queued(String),
+    Running,
+    Completed,
+    /// FAILED, CANCELLED, TIMEOUT, OUT_OF_MEMORY, NODE_FAIL, PREEMPTED, BOOT_FAIL, DEADLINE.
+    Failed {
+        state: String,
+        exit: String,
+    },
+    /// Neither squeue nor sacct knows the task (yet).
+    Unknown,
+}
+
+fn tool(name: &str) -> Result<Command> {
+    let found = std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|d| d.join(name).is_file()))
+        .unwrap_or(false);
+    if !found {
+        bail!("the slurm executor needs `{name}`, which is not on PATH (is this a Slurm login node? use [executor] kind = \"local\" otherwise)");
+    }
+    Ok(Command::new(name))
+}
+
+fn output(mut cmd: Command) -> Result<String> {
+    let what = format!("{cmd:?}");
+    let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
+    if !out.status.success() {
+        bail!("{what} failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr).trim());
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Parses `squeue -h -r -o %i|%T` or `sacct -X -n -P -o JobID,State,ExitCode` lines of one job
+/// into per-array-index states.
+pub fn parse_states(job: &str, squeue: &str, sacct: &str) -> BTreeMap<usize, TaskState> {
+    let mut out = BTreeMap::new();
+    let index = |id: &str| -> Option<usize> {
+        let (j, i) = id.split_once('_')?;
+        (j == job).then(|| i.parse().ok()).flatten()
+    };
+    for line in sacct.lines() {
+        let f: Vec<&str> = line.split('|').collect();
+        let (Some(i), Some(state)) = (f.first().and_then(|id| index(id)), f.get(1)) else { continue };
+        // "CANCELLED by 0" → "CANCELLED".
+        let state = state.split_whitespace().next().unwrap_or("").to_string();
+        let exit = f.get(2).unwrap_or(&"").to_string();
+        let st = match state.as_str() {
+            "COMPLETED" => TaskState::Completed,
+            "RUNNING" | "COMPLETING" => TaskState::Running,
+            "PENDING" | "REQUEUED" | "RESIZING" | "SUSPENDED" => TaskState::Queued(state),
+            _ => TaskState::Failed { state, exit },
+        };
+        out.insert(i, st);
+    }
+    // squeue is live; it wins over accounting, which may lag.
+    for line in squeue.lines() {
+        let Some((id, state)) = line.trim().split_once('|') else { continue };
+        let Some(i) = index(id) else { continue };
+        let st = match state {
+            "RUNNING" | "COMPLETING" => TaskState::Running,
+            "PENDING" | "CONFIGURING" | "REQUEUED" | "SUSPENDED" => TaskState::Queued(state.to_string()),
+            _ => continue,
+        };
+        out.insert(i, st);
+    }
+    out
+}
+
+fn query(job: &str) -> Result<BTreeMap<usize, TaskState>> {
+    let mut sq = tool("squeue")?;
+    sq.args(["-h", "-r", "-j", job, "-o", "%i|%T"]);
+    // squeue errors on a job id it has forgotten; that is not a failure here.
+    let squeue = output(sq).unwrap_or_default();
+    let mut sa = tool("sacct")?;
+    sa.args(["-X", "-n", "-P", "-j", job, "-o", "JobID,State,ExitCode"]);
+    let sacct = output(sa).unwrap_or_default();
+    Ok(parse_states(job, &squeue, &sacct))
+}
+
+fn log_path(run: &Run, index: usize, job: &str) -> PathBuf {
+    run.phase_dir(&format!("specialist-{index}")).join(format!("slurm-{job}_{index}.out"))
+}
+
+fn submit(run: &Run, cfg: &SlurmConfig, indices: &[usize]) -> Result<String> {
+    let gsl = if cfg.gsl.is_empty() {
+        std::env::current_exe().context("cannot find the gsl executable")?
+    } else {
+        PathBuf::from(&cfg.gsl)
+    };
+    let dir = std::fs::canonicalize(&run.dir)?;
+    for &i in indices {
+        // Slurm opens the output file before the task starts; its folder must exist.
+        std::fs::create_dir_all(run.phase_dir(&format!("specialist-{i}")))?;
+    }
+    let array: Vec<String> = indices.iter().map(|i| i.to_string()).collect();
+    let mut cmd = tool("sbatch")?;
+    cmd.arg("--parsable")
+        .arg(format!("--array={}", array.join(",")))
+        .arg("--job-name=gsl-specialist")
+        .arg(format!("--cpus-per-task={}", cfg.cpus_per_task.max(1)))
+        .arg(format!("--output={}/phases/specialist-%a/slurm-%A_%a.out", dir.display()));
+    if !cfg.partition.is_empty() {
+        cmd.arg(format!("--partition={}", cfg.partition));
+    }
+    if !cfg.account.is_empty() {
+        cmd.arg(format!("--account={}", cfg.account));
+    }
+    if !cfg.time.is_empty() {
+        cmd.arg(format!("--time={}", cfg.time));
+    }
+    cmd.args(&cfg.extra_args);
+    cmd.arg(format!(
+        "--wrap=RAYON_NUM_THREADS={} exec '{}' specialist --run-dir '{}' --index $SLURM_ARRAY_TASK_ID",
+        cfg.cpus_per_task.max(1),
+        gsl.display(),
+        dir.display()
+    ));
+    let out = output(cmd).context("sbatch refused the specialists' job array")?;
+    // --parsable prints "jobid" or "jobid;cluster".
+    let job = out.trim().split(';').next().unwrap_or("").to_string();
+    if job.is_empty() || !job.chars().all(|c| c.is_ascii_digit()) {
+        bail!("sbatch printed {out:?}, not a job id");
+    }
+    Ok(job)
+}
+
+fn save_state(path: &Path, state: &SlurmState) -> Result<()> {
+    write_atomic(path, serde_json::to_string_pretty(state)?.as_bytes())
+}
+
+/// Trains the specialists `indices` on Slurm and returns when each has its DONE marker.
+pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
+    let cfg = &run.cfg.executor.slurm;
+    let state_path = run.dir.join("phases").join(STATE_FILE);
+    let mut state: SlurmState = match std::fs::read_to_string(&state_path) {
+        Ok(t) => serde_json::from_str(&t).with_context(|| format!("{}: unreadable", state_path.display()))?,
+        Err(_) => SlurmState::default(),
+    };
+    let done = |i: usize| run.phase_dir(&format!("specialist-{i}")).join(DONE_FILE).exists();
+    let poll = Duration::from_secs_f64(cfg.poll_seconds.max(0.05));
+    let mut last_seen: BTreeMap<usize, TaskState> = BTreeMap::new();
+    loop {
+        let pending: Vec<usize> = indices.iter().copied().filter(|&i| !done(i)).collect();
+        if pending.is_empty() {
+            return Ok(());
+        }
+        // Where each pending task stands, by its latest submission.
+        let mut jobs: BTreeMap<String, BTreeMap<usize, TaskState>> = BTreeMap::new();
+        let mut to_submit = Vec::new();
+        for &i in &pending {
+            let Some(job) = state.submissions.get(&i).and_then(|v| v.last()).cloned() else {
+                to_submit.push(i);
+                continue;
+            };
+            if !jobs.contains_key(&job) {
+                jobs.insert(job.clone(), query(&job)?);
+            }
+            let st = jobs[&job].get(&i).cloned().unwrap_or(TaskState::Unknown);
+            if last_seen.get(&i) != Some(&st) {
+                run.progress.say(&format!("specialist-{i}: slurm job {job}_{i} {}", describe(&st)));
+                last_seen.insert(i, st.clone());
+            }
+            match st {
+                TaskState::Queued(_) | TaskState::Running => {}
+                // Accounting can lag a fresh submission: a job unknown to both tools counts as
+                // queued for a while, then as lost.
+                TaskState::Unknown => {
+                    if !unknown_grace(&job) {
+                        let attempts = state.submissions[&i].len();
+                        fail_or_retry(run, cfg, i, &job, attempts, "UNKNOWN", "-", &mut to_submit)?;
+                    }
+                }
+                TaskState::Completed => {
+                    // The task exits 0 only after its DONE marker; a COMPLETED task without one
+                    // wrote elsewhere (another run directory?) or was cut short.
+                    if !done(i) {
+                        let attempts = state.submissions[&i].len();
+                        fail_or_retry(
+                            run,
+                            cfg,
+                            i,
+                            &job,
+                            attempts,
+                            "COMPLETED without DONE",
+                            "0:0",
+                            &mut to_submit,
+                        )?;
+                    }
+                }
+                TaskState::Failed { state: s, exit } => {
+                    let attempts = state.submissions[&i].len();
+                    fail_or_retry(run, cfg, i, &job, attempts, &s, &exit, &mut to_submit)?;
+                }
+            }
+        }
+        if !to_submit.is_empty() {
+            let job = submit(run, cfg, &to_submit)?;
+            for &i in &to_submit {
+                state.submissions.entry(i).or_default().push(job.clone());
+                last_seen.remove(&i);
+            }
+            save_state(&state_path, &state)?;
+            let list: Vec<String> = to_submit.iter().map(|i| i.to_string()).collect();
+            run.progress.say(&format!("slurm: submitted job array {job} for specialists {}", list.join(",")));
+            continue;
+        }
+        std::thread::sleep(poll);
+    }
+}
+
+/// Seconds a submitted job may stay unknown to both squeue and sacct before it counts as lost.
+fn unknown_grace(job: &str) -> bool {
+    static FIRST_SEEN: std::sync::Mutex<BTreeMap<String, std::time::Instant>> =
+        std::sync::Mutex::new(BTreeMap::new());
+    let mut m = FIRST_SEEN.lock().expect("not poisoned");
+    let t = *m.entry(job.to_string()).or_insert_with(std::time::Instant::now);
+    t.elapsed() < Duration::from_secs(60)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fail_or_retry(
+    run: &Run,
+    cfg: &SlurmConfig,
+    i: usize,
+    job: &str,
+    attempts: usize,
+    slurm_state: &str,
+    exit: &str,
+    to_submit: &mut Vec<usize>,
+) -> Result<()> {
+    let log = log_path(run, i, job);
+    if attempts > cfg.max_retries {
+        bail!(
+            "specialist-{i} failed on every one of its {attempts} attempts; the last, Slurm job {job}_{i}, ended {slurm_state} (exit {exit}); its log is {}. The run directory is resumable: fix the cause and run `gsl run --run-dir {}` again",
+            log.display(),
+            run.dir.display()
+        );
+    }
+    run.progress.say(&format!(
+        "specialist-{i}: job {job}_{i} ended {slurm_state} (exit {exit}, log {}); resubmitting ({} of {} retries)",
+        log.display(),
+        attempts,
+        cfg.max_retries
+    ));
+    to_submit.push(i);
+    Ok(())
+}
+
+fn describe(s: &TaskState) -> String {
+    match s {
+        TaskState::Queued(r) => format!("queued ({r})"),
+        TaskState::Running => "running".into(),
+        TaskState::Completed => "completed".into(),
+        TaskState::Failed { state, exit } => format!("{state} (exit {exit})"),
+        TaskState::Unknown => "not yet known to squeue/sacct".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn states_come_from_sacct_and_squeue_wins() {
+        let sacct = "12_0|COMPLETED|0:0\n12_1|CANCELLED by 0|0:15\n12_2|PENDING|0:0\n13_0|FAILED|1:0\n";
+        let squeue = "12_2|RUNNING\n";
+        let s = parse_states("12", squeue, sacct);
+        assert_eq!(s[&0], TaskState::Completed);
+        assert_eq!(s[&1], TaskState::Failed { state: "CANCELLED".into(), exit: "0:15".into() });
+        assert_eq!(s[&2], TaskState::Running);
+        assert_eq!(s.len(), 3, "job 13's task is not job 12's");
+    }
+}
