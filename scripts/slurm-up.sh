@@ -57,7 +57,7 @@ PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 CONF
 
 $SUDO chown -R munge:munge /var/log/munge 2>/dev/null || true
-$SUDO -u munge /usr/sbin/munged 2>/dev/null || $SUDO /usr/sbin/munged --force
+$SUDO /usr/sbin/munged --force 2>/dev/null
 
 # Accounting (sacct): MariaDB and slurmdbd.
 $SUDO mkdir -p /run/mysqld && $SUDO chown mysql:mysql /run/mysqld
