@@ -51,6 +51,15 @@ fn metrics_upto(path: &Path, upto: u64) -> String {
     out
 }
 
+/// What a training loop may add to plain PPO.
+#[derive(Default)]
+pub struct LoopExtras<'a> {
+    /// DAPG's demonstration term.
+    pub demos: Option<Demos<'a>>,
+    /// Stop early at a plateau.
+    pub plateau: Option<Plateau>,
+}
+
 /// DAPG's demonstrations for a fine-tune.
 pub struct Demos<'a> {
     pub set: &'a DemoSet,
@@ -102,13 +111,13 @@ pub fn train_loop<E: Env + Send>(
     total_steps: u64,
     dir: &Path,
     task: &serde_json::Value,
-    demos: Option<Demos>,
-    plateau: Option<Plateau>,
+    extras: LoopExtras,
     mut on_update: impl FnMut(&UpdateStats),
 ) -> Result<Vec<UpdateStats>> {
     let metrics_path = dir.join(METRICS_FILE);
     let mut metrics = metrics_upto(&metrics_path, ppo.update);
     write_atomic(&metrics_path, metrics.as_bytes())?;
+    let LoopExtras { demos, plateau } = extras;
     let mut returns = returns_in(&metrics);
     let mut all = Vec::new();
     while ppo.global_step < total_steps && !plateau.is_some_and(|p| p.reached(&returns)) {

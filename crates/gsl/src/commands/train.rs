@@ -3,7 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
-use crate::training::{evaluate, train_loop};
+use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::pendulum::Pendulum;
@@ -158,14 +158,14 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             let mut venv =
                 VecEnv::new((0..cfg.ppo.num_envs).map(|_| Pendulum::new()).collect(), vec![0], args.seed)?;
             let mut ppo = start(args, &cfg, 3, 1, 2.0)?;
-            train_loop(&mut ppo, &mut venv, total, dir, &task_json, None, None, log)?
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, LoopExtras::default(), log)?
         }
         EnvName::Faucet => {
             let suite = Arc::new(args.suite.load()?);
             let variations = select(&suite, &args.variations)?;
             let mut venv = faucet_venv(suite, &cfg.task, cfg.ppo.num_envs, variations, args.seed)?;
             let mut ppo = start(args, &cfg, venv.obs_dim(), venv.action_dim(), 1.0)?;
-            train_loop(&mut ppo, &mut venv, total, dir, &task_json, None, None, log)?
+            train_loop(&mut ppo, &mut venv, total, dir, &task_json, LoopExtras::default(), log)?
         }
     };
     let (ppo, _) = Ppo::load(dir)?;

@@ -281,7 +281,7 @@ impl std::fmt::Display for Arm {
 }
 
 /// A whole GSL-PCD run. Defaults are the paper's (`Preset::Paper`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
     /// Root seed: each phase and each specialist draws from its own named stream of it.
@@ -299,26 +299,6 @@ pub struct RunConfig {
     pub final_eval: EvalConfig,
     pub executor: ExecutorConfig,
     pub experiment: ExperimentConfig,
-}
-
-impl Default for RunConfig {
-    fn default() -> Self {
-        RunConfig {
-            seed: 0,
-            suite: SuiteConfig::default(),
-            task: TaskConfig::default(),
-            ppo: PpoConfig::default(),
-            generalist: GeneralistConfig::default(),
-            eval: EvalConfig::default(),
-            partition: PartitionSection::default(),
-            specialist: SpecialistConfig::default(),
-            demos: DemosConfig::default(),
-            finetune: FinetuneConfig::default(),
-            final_eval: EvalConfig::default(),
-            executor: ExecutorConfig::default(),
-            experiment: ExperimentConfig::default(),
-        }
-    }
 }
 
 impl RunConfig {

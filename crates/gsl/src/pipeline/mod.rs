@@ -20,7 +20,7 @@ pub mod slurm;
 use crate::commands::features::{compute as compute_features, Encoder, Geometry};
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
 use crate::fsio::write_atomic;
-use crate::training::{evaluate, train_loop, Demos, Plateau, VariationEval};
+use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
 use anyhow::{bail, Context, Result};
 use config::{stream_seed, EncoderName, RunConfig, Selection};
 use gsl_env::faucet::{FaucetSuite, TurnFaucet};
@@ -323,8 +323,7 @@ impl Run {
             steps,
             &dir,
             &self.task_json(name, &variations),
-            demos,
-            plateau,
+            LoopExtras { demos, plateau },
             |s| bar.update(s),
         )?;
         bar.finish(&format!("done at {} steps", ppo.global_step));
