@@ -167,6 +167,11 @@ fn a_run_killed_anywhere_resumes_to_the_same_result() {
     let args = run_args(&cfg, &b);
     // Mid-generalist, mid-specialist, and in the fine-tune.
     kill_when(&args, &b, |r| metrics_rows(r, "generalist") >= 5);
+    // The report works on a run in progress.
+    ok(gsl().args(["report", p(&b)]).output().unwrap());
+    let report = std::fs::read_to_string(b.join("report.md")).unwrap();
+    assert!(report.contains("| generalist | running (") && report.contains("| eval | pending |"), "{report}");
+    assert!(b.join("learning_curves.png").exists());
     kill_when(&args, &b, |r| metrics_rows(r, "specialist-1") >= 1 || metrics_rows(r, "specialist-0") >= 1);
     kill_when(&args, &b, |r| r.join("phases/finetune/checkpoint.safetensors").exists());
     // Resumed without the config (the run directory has its own), from the fine-tune's last
