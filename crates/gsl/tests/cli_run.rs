@@ -4,60 +4,11 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-fn gsl() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gsl"))
-}
-
-fn p(d: &Path) -> &str {
-    d.to_str().unwrap()
-}
-
-fn ok(out: Output) -> Output {
-    assert!(out.status.success(), "gsl failed: {}", String::from_utf8_lossy(&out.stderr));
-    out
-}
-
-fn err(out: Output, needles: &[&str]) {
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {e}");
-    for n in needles {
-        assert!(e.contains(n), "{e:?} should mention {n:?}");
-    }
-}
-
-/// Every phase with a few thousand steps on 4 faucets; an easy target (5% of the joint range)
-/// so that some episodes succeed and the demo phase has something to collect.
-const TINY: &str = r#"
-[task]
-target_fraction = 0.05
-[suite]
-size = 4
-[ppo]
-num_envs = 4
-steps_per_collect = 2000
-minibatch_size = 200
-epochs = 10
-[generalist]
-steps = 30000
-[eval]
-episodes = 5
-[partition]
-selection = "all"
-k = 2
-points = 1000
-[specialist]
-steps = 6000
-[demos]
-per_variation = 2
-max_episodes = 10
-[finetune]
-steps = 6000
-[final_eval]
-episodes = 5
-"#;
+mod common;
+use common::{err, gsl, ok, p, result_files, TINY};
 
 fn tiny_config(dir: &Path) -> PathBuf {
     let c = dir.join("tiny.toml");
@@ -71,28 +22,6 @@ fn run_args<'a>(cfg: &'a Path, run: &'a Path) -> Vec<&'a str> {
 
 const PHASES: [&str; 8] =
     ["generalist", "eval", "partition", "specialist-0", "specialist-1", "demos", "finetune", "final-eval"];
-
-/// The files whose bytes define a run's result (metrics.csv holds timings, so only its
-/// learning columns are compared).
-fn result_files(run: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for ph in PHASES {
-        let d = run.join("phases").join(ph);
-        for f in
-            ["checkpoint.safetensors", "table.json", "partition.json", "result.json", "demos.safetensors"]
-        {
-            if let Ok(b) = std::fs::read(d.join(f)) {
-                out.push((format!("{ph}/{f}"), b));
-            }
-        }
-        if let Ok(m) = std::fs::read_to_string(d.join("metrics.csv")) {
-            let learning: String =
-                m.lines().map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n").collect();
-            out.push((format!("{ph}/metrics.csv"), learning.into_bytes()));
-        }
-    }
-    out
-}
 
 #[test]
 fn tiny_run_goes_through_every_phase_and_reports_it() {

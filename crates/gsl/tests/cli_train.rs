@@ -8,25 +8,11 @@ fn gsl(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gsl")).args(args).output().expect("run gsl")
 }
 
-fn ok(out: Output) -> Output {
-    assert!(out.status.success(), "gsl failed: {}", String::from_utf8_lossy(&out.stderr));
-    out
-}
-
-fn err(out: Output, needles: &[&str]) {
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {e}");
-    for n in needles {
-        assert!(e.contains(n), "{e:?} should mention {n:?}");
-    }
-}
+mod common;
+use common::{err, ok, p};
 
 const TINY: &str =
     "[ppo]\nnum_envs = 2\nsteps_per_collect = 400\nminibatch_size = 200\nepochs = 2\nhidden = [32, 32]\n";
-
-fn p(d: &Path) -> &str {
-    d.to_str().unwrap()
-}
 
 #[test]
 fn resume_continues_exactly_as_if_never_stopped() {

@@ -3,21 +3,11 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn gsl() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gsl"))
-}
-
-fn p(d: &Path) -> &str {
-    d.to_str().unwrap()
-}
-
-fn ok(out: Output) -> Output {
-    assert!(out.status.success(), "gsl failed: {}", String::from_utf8_lossy(&out.stderr));
-    out
-}
+mod common;
+use common::{gsl, ok, p, result_files, TINY};
 
 fn require_slurm() {
     let up = Command::new("sinfo").args(["-h", "-o", "%T"]).output();
@@ -39,62 +29,21 @@ fn require_slurm() {
     );
 }
 
-/// Three specialists of a few thousand steps on 4 faucets (as in cli_run.rs, k = 3).
-const TINY: &str = r#"
-[task]
-target_fraction = 0.05
-[suite]
-size = 4
-[ppo]
-num_envs = 4
-steps_per_collect = 2000
-minibatch_size = 200
-epochs = 10
-[generalist]
-steps = 30000
-[eval]
-episodes = 5
-[partition]
-selection = "all"
-k = 3
-points = 1000
-[specialist]
-steps = 12000
-[demos]
-per_variation = 2
-max_episodes = 20
-[finetune]
-steps = 8000
-[final_eval]
-episodes = 5
-[executor.slurm]
-cpus_per_task = 1
-poll_seconds = 0.3
-"#;
-
-/// TINY (shortened when `short`) with `extra` lines appended to its last table, [executor.slurm].
+/// TINY for 3 specialists (shortened when `short`), `extra` lines appended to its last table,
+/// [executor.slurm].
 fn config(dir: &Path, short: bool, extra: &str) -> PathBuf {
     let c = dir.join("tiny.toml");
-    let mut text = TINY.to_string();
+    // Three specialists (common's TINY with k = 3), long enough to be caught mid-training.
+    let mut text = TINY
+        .replace("k = 2", "k = 3")
+        .replace("steps = 6000", "steps = 12000")
+        .replace("max_episodes = 10", "max_episodes = 20")
+        + "[executor.slurm]\ncpus_per_task = 1\npoll_seconds = 0.3\n";
     if short {
         text = text.replace("steps = 30000", "steps = 2000").replace("steps = 12000", "steps = 2000");
     }
     std::fs::write(&c, format!("{text}{extra}")).unwrap();
     c
-}
-
-fn result_files(run: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for ph in
-        ["generalist", "specialist-0", "specialist-1", "specialist-2", "demos", "finetune", "final-eval"]
-    {
-        for f in ["checkpoint.safetensors", "table.json", "result.json", "demos.safetensors"] {
-            if let Ok(b) = std::fs::read(run.join("phases").join(ph).join(f)) {
-                out.push((format!("{ph}/{f}"), b));
-            }
-        }
-    }
-    out
 }
 
 fn sacct(job: &str) -> Vec<(String, String)> {

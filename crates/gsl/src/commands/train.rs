@@ -3,6 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
+use crate::pipeline::config::merge_toml as merge;
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
@@ -52,17 +53,6 @@ impl TrainConfig {
             .map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
         cfg.ppo.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         Ok(cfg)
-    }
-}
-
-fn merge(base: &mut toml::Table, user: toml::Table) {
-    for (k, v) in user {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
     }
 }
 

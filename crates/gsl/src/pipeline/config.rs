@@ -337,7 +337,7 @@ impl RunConfig {
         let user: toml::Table =
             toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
         let mut table = toml::Table::try_from(base).expect("serialisable");
-        merge(&mut table, user);
+        merge_toml(&mut table, user);
         let cfg: RunConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
@@ -408,10 +408,11 @@ impl RunConfig {
     }
 }
 
-fn merge(base: &mut toml::Table, user: toml::Table) {
+/// Puts `user`'s keys over `base`, table by table (what every gsl config file does to its defaults).
+pub fn merge_toml(base: &mut toml::Table, user: toml::Table) {
     for (k, v) in user {
         match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u),
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge_toml(b, u),
             (_, v) => {
                 base.insert(k, v);
             }

@@ -21,6 +21,23 @@ fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("drawing a plot: {e:?}")
 }
 
+/// The series legend in a white box, then the file written.
+fn legend_and_present<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    position: SeriesLabelPosition,
+) -> Result<bool> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(true)
+}
+
 /// Draws every plot the run has data for; returns (title, file name) pairs for the report.
 pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
     register_font();
@@ -91,15 +108,7 @@ fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(pe)?;
-    root.present().map_err(pe)?;
-    Ok(true)
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::LowerRight)
 }
 
 fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
@@ -143,15 +152,7 @@ fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
             .label("fine-tuned")
             .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(pe)?;
-    root.present().map_err(pe)?;
-    Ok(true)
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
 
 fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
@@ -193,14 +194,7 @@ fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
             }))
             .map_err(pe)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(pe)?;
-    root.present().map_err(pe)?;
-    Ok(true)
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperRight)
 }
 
 /// The paper's Figures 4–5: every faucet of every group, as its surface point cloud seen from
