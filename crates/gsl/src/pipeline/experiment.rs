@@ -97,9 +97,14 @@ pub fn run_experiment(
     Ok(md)
 }
 
+/// "mean ± std" in %, or just the value when there is one seed (no spread to show).
 fn pm(x: &[f64]) -> String {
     let (m, s) = mean_std(x);
-    format!("{:.1} ± {:.1}", 100.0 * m, 100.0 * s)
+    if x.len() == 1 {
+        format!("{:.1}", 100.0 * m)
+    } else {
+        format!("{:.1} ± {:.1}", 100.0 * m, 100.0 * s)
+    }
 }
 
 pub fn markdown(base: &RunConfig, results: &[ArmResult]) -> String {
