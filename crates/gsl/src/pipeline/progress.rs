@@ -63,10 +63,18 @@ impl PhaseBar {
                 b.set_position(s.steps);
                 b.set_message(format!("success {sr} return {ret}"));
             }
-            None if !self.quiet => eprintln!(
-                "{:<14} update {:>4}  steps {:>8}  success {sr:>4}  return {ret:>7}  {:.0} samples/s",
-                self.name, s.update, s.steps, s.samples_per_second
-            ),
+            None if !self.quiet => {
+                // Rows read back from a task's metrics.csv carry no timing.
+                let speed = if s.samples_per_second > 0.0 {
+                    format!("  {:.0} samples/s", s.samples_per_second)
+                } else {
+                    String::new()
+                };
+                eprintln!(
+                    "{:<14} update {:>4}  steps {:>8}  success {sr:>4}  return {ret:>7}{speed}",
+                    self.name, s.update, s.steps
+                )
+            }
             None => {}
         }
     }

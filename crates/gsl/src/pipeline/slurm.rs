@@ -168,8 +168,20 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
     let done = |i: usize| run.phase_dir(&format!("specialist-{i}")).join(DONE_FILE).exists();
     let poll = Duration::from_secs_f64(cfg.poll_seconds.max(0.05));
     let mut last_seen: BTreeMap<usize, TaskState> = BTreeMap::new();
+    // Per task: a progress bar fed from the metrics.csv the task writes, and its rows shown.
+    let mut bars: BTreeMap<usize, super::progress::PhaseBar> = indices
+        .iter()
+        .filter(|&&i| !done(i))
+        .map(|&i| (i, run.progress.bar(&format!("specialist-{i}"), run.cfg.specialist.steps, 0)))
+        .collect();
+    let mut rows_shown: BTreeMap<usize, usize> = BTreeMap::new();
     loop {
         let pending: Vec<usize> = indices.iter().copied().filter(|&i| !done(i)).collect();
+        for i in indices.iter().filter(|&&i| done(i)) {
+            if let Some(b) = bars.remove(i) {
+                b.finish("done");
+            }
+        }
         if pending.is_empty() {
             return Ok(());
         }
@@ -232,6 +244,25 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
             let list: Vec<String> = to_submit.iter().map(|i| i.to_string()).collect();
             run.progress.say(&format!("slurm: submitted job array {job} for specialists {}", list.join(",")));
             continue;
+        }
+        for &i in &pending {
+            let curve = crate::report::curve(
+                &run.phase_dir(&format!("specialist-{i}")).join(crate::training::METRICS_FILE),
+            );
+            if curve.len() > rows_shown.get(&i).copied().unwrap_or(0) {
+                let &(steps, success_rate, mean_return) = curve.last().expect("non-empty");
+                let stats = gsl_rl::UpdateStats {
+                    update: curve.len() as u64,
+                    steps,
+                    success_rate,
+                    mean_return,
+                    ..Default::default()
+                };
+                if let Some(b) = bars.get(&i) {
+                    b.update(&stats);
+                }
+                rows_shown.insert(i, curve.len());
+            }
         }
         std::thread::sleep(poll);
     }
