@@ -194,11 +194,9 @@ pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {
             );
         }
         s.push('\n');
-        let spec: Vec<f64> =
-            v.specialists.iter().flatten().flat_map(|r| r.eval.iter().map(|x| x.success_rate)).collect();
         s.push_str("## Mean success on the selected variations (the paper's Table 2)\n\n| generalist | specialists | fine-tuned |\n|---|---|---|\n");
-        let spec = if v.specialists.iter().all(Option::is_some) && !spec.is_empty() {
-            pct(spec.iter().sum::<f64>() / spec.len() as f64)
+        let spec = if !v.specialists.is_empty() && v.specialists.iter().all(Option::is_some) {
+            pct(crate::pipeline::specialists_mean(v.specialists.iter().flatten()))
         } else {
             "pending".into()
         };

@@ -275,16 +275,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let objects: Vec<(String, Geometry)> = suite
                 .variations
                 .iter()
-                .map(|v| {
-                    let m = gsl_env::faucet::surface_mesh(&v.object);
-                    (
-                        v.id.clone(),
-                        Geometry::Surface(gsl_pointcloud::Mesh {
-                            vertices: m.vertices,
-                            triangles: m.triangles,
-                        }),
-                    )
-                })
+                .map(|v| (v.id.clone(), Geometry::Surface(super::features::object_surface(&v.object))))
                 .collect();
             let mut runs = vec![
                 ("shape-hist", Encoder::ShapeHist, None),

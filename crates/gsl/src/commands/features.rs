@@ -50,8 +50,10 @@ pub enum Geometry {
     Cloud(Vec<Point>),
 }
 
-fn env_mesh(m: &gsl_env::faucet::TriMesh) -> Mesh {
-    Mesh { vertices: m.vertices.clone(), triangles: m.triangles.clone() }
+/// The surface of an articulated object (all links at rest), as the point-cloud crate's mesh.
+pub fn object_surface(obj: &gsl_env::faucet::ArticulatedObject) -> Mesh {
+    let m = gsl_env::faucet::surface_mesh(obj);
+    Mesh { vertices: m.vertices, triangles: m.triangles }
 }
 
 /// Objects of a folder: URDF object folders, mesh files and point-cloud files, by name.
@@ -67,7 +69,7 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
         if p.is_dir() {
             if p.join(gsl_env::faucet::urdf::URDF_FILE).exists() {
                 let obj = gsl_env::faucet::urdf::load(&p)?;
-                out.push((name, Geometry::Surface(env_mesh(&gsl_env::faucet::surface_mesh(&obj)))));
+                out.push((name, Geometry::Surface(object_surface(&obj))));
             }
             continue;
         }
@@ -140,9 +142,7 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
             suite
                 .variations
                 .iter()
-                .map(|v| {
-                    (v.id.clone(), Geometry::Surface(env_mesh(&gsl_env::faucet::surface_mesh(&v.object))))
-                })
+                .map(|v| (v.id.clone(), Geometry::Surface(object_surface(&v.object))))
                 .collect()
         }
         (None, Some(dir)) => objects_in(dir)?,

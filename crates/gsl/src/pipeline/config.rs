@@ -2,7 +2,7 @@
 //! rejected with their name. `RunConfig::preset` gives the two built-in starting points.
 
 use anyhow::{bail, Context, Result};
-use gsl_env::faucet::TaskConfig;
+use gsl_env::faucet::{FaucetSuite, TaskConfig};
 use gsl_partition::Method;
 use gsl_rl::dapg::DapgConfig;
 use gsl_rl::PpoConfig;
@@ -48,6 +48,18 @@ pub struct SuiteConfig {
     pub seed: u64,
     /// A folder of objects in the URDF layout instead of the generated suite ("" = generated).
     pub objects: PathBuf,
+}
+
+impl SuiteConfig {
+    /// The generated suite, or the objects folder when one is given.
+    pub fn load(&self) -> Result<FaucetSuite> {
+        if self.objects.as_os_str().is_empty() {
+            FaucetSuite::builtin(self.size, self.seed)
+        } else {
+            FaucetSuite::from_dir(&self.objects)
+        }
+        .map_err(anyhow::Error::msg)
+    }
 }
 
 impl Default for SuiteConfig {

@@ -17,7 +17,7 @@ pub mod experiment;
 pub mod progress;
 pub mod slurm;
 
-use crate::commands::features::{compute as compute_features, Encoder, Geometry};
+use crate::commands::features::{compute as compute_features, object_surface, Encoder, Geometry};
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
 use crate::fsio::write_atomic;
 use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
@@ -167,6 +167,12 @@ pub struct RunSummary {
     pub demo_episodes: Option<usize>,
 }
 
+/// Mean success of the specialists over every variation they own (each variation counts once).
+pub fn specialists_mean<'a>(records: impl IntoIterator<Item = &'a SpecialistRecord>) -> f64 {
+    let rates: Vec<f64> = records.into_iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
+    rates.iter().sum::<f64>() / rates.len().max(1) as f64
+}
+
 pub fn phase_names(k: usize) -> Vec<String> {
     let mut v: Vec<String> = ["generalist", "eval", "partition"].map(String::from).to_vec();
     v.extend((0..k).map(|i| format!("specialist-{i}")));
@@ -210,11 +216,7 @@ impl Run {
             write_atomic(&path, cfg.to_toml().as_bytes())?;
             cfg
         };
-        let suite = if cfg.suite.objects.as_os_str().is_empty() {
-            FaucetSuite::builtin(cfg.suite.size, cfg.suite.seed).map_err(anyhow::Error::msg)?
-        } else {
-            FaucetSuite::from_dir(&cfg.suite.objects).map_err(anyhow::Error::msg)?
-        };
+        let suite = cfg.suite.load()?;
         Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress })
     }
 
@@ -258,14 +260,12 @@ impl Run {
         let part = self.partition(&table)?;
         let specialists = self.specialists(&part)?;
         let selected = &part.selected;
-        let rates: Vec<f64> =
-            specialists.iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
         let mut summary = RunSummary {
             generalist: table.stats,
             selected: selected.len(),
             group_sizes: part.groups.iter().map(Vec::len).collect(),
             selected_generalist: table.mean_over(selected),
-            selected_specialists: rates.iter().sum::<f64>() / rates.len().max(1) as f64,
+            selected_specialists: specialists_mean(&specialists),
             specialist_success: specialists.iter().map(|s| s.mean_success).collect(),
             selected_final: None,
             final_all: None,
@@ -479,11 +479,7 @@ impl Run {
             .iter()
             .map(|&v| {
                 let var = &self.suite.variations[v];
-                let m = gsl_env::faucet::surface_mesh(&var.object);
-                (
-                    var.id.clone(),
-                    Geometry::Surface(gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles }),
-                )
+                (var.id.clone(), Geometry::Surface(object_surface(&var.object)))
             })
             .collect();
         let encoder = match p.encoder {

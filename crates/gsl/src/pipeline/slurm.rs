@@ -18,6 +18,10 @@ use std::time::Duration;
 
 pub const STATE_FILE: &str = "slurm.json";
 
+/// How long a submitted job may stay unknown to both squeue and sacct (accounting lags a fresh
+/// submission) before it counts as lost.
+const UNKNOWN_GRACE: Duration = Duration::from_secs(60);
+
 /// What the driver remembers between invocations.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct SlurmState {
@@ -175,6 +179,8 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
         .map(|&i| (i, run.progress.bar(&format!("specialist-{i}"), run.cfg.specialist.steps, 0)))
         .collect();
     let mut rows_shown: BTreeMap<usize, usize> = BTreeMap::new();
+    // When each job was first unknown to both squeue and sacct.
+    let mut first_unknown: BTreeMap<String, std::time::Instant> = BTreeMap::new();
     loop {
         let pending: Vec<usize> = indices.iter().copied().filter(|&i| !done(i)).collect();
         for i in indices.iter().filter(|&&i| done(i)) {
@@ -206,7 +212,8 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
                 // Accounting can lag a fresh submission: a job unknown to both tools counts as
                 // queued for a while, then as lost.
                 TaskState::Unknown => {
-                    if !unknown_grace(&job) {
+                    let since = *first_unknown.entry(job.clone()).or_insert_with(std::time::Instant::now);
+                    if since.elapsed() >= UNKNOWN_GRACE {
                         let attempts = state.submissions[&i].len();
                         fail_or_retry(run, cfg, i, &job, attempts, "UNKNOWN", "-", &mut to_submit)?;
                     }
@@ -266,15 +273,6 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
         }
         std::thread::sleep(poll);
     }
-}
-
-/// Seconds a submitted job may stay unknown to both squeue and sacct before it counts as lost.
-fn unknown_grace(job: &str) -> bool {
-    static FIRST_SEEN: std::sync::Mutex<BTreeMap<String, std::time::Instant>> =
-        std::sync::Mutex::new(BTreeMap::new());
-    let mut m = FIRST_SEEN.lock().expect("not poisoned");
-    let t = *m.entry(job.to_string()).or_insert_with(std::time::Instant::now);
-    t.elapsed() < Duration::from_secs(60)
 }
 
 #[allow(clippy::too_many_arguments)]

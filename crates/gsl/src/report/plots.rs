@@ -3,7 +3,6 @@
 
 use super::{curve, RunView};
 use anyhow::{anyhow, Result};
-use gsl_env::faucet::FaucetSuite;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -201,13 +200,7 @@ fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
 /// the front (x across, z up), shaded by depth.
 fn gallery(path: &Path, view: &RunView) -> Result<bool> {
     let Some(p) = &view.partition else { return Ok(false) };
-    let c = &view.cfg.suite;
-    let suite = if c.objects.as_os_str().is_empty() {
-        FaucetSuite::builtin(c.size, c.seed)
-    } else {
-        FaucetSuite::from_dir(&c.objects)
-    }
-    .map_err(anyhow::Error::msg)?;
+    let suite = view.cfg.suite.load()?;
     let cols = p.groups.iter().map(Vec::len).max().unwrap_or(1).max(1);
     let cell = 150u32;
     let root = BitMapBackend::new(path, (cell * cols as u32 + 90, cell * p.k as u32)).into_drawing_area();
@@ -228,8 +221,7 @@ fn gallery(path: &Path, view: &RunView) -> Result<bool> {
         for (j, &v) in members.iter().enumerate() {
             let area = &cells[g * cols + j];
             let Some(var) = suite.variations.get(v) else { continue };
-            let m = gsl_env::faucet::surface_mesh(&var.object);
-            let mesh = gsl_pointcloud::Mesh { vertices: m.vertices, triangles: m.triangles };
+            let mesh = crate::commands::features::object_surface(&var.object);
             let Ok(pts) = gsl_pointcloud::sample_surface(&mesh, 1500, v as u64) else { continue };
             let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
             for q in &pts {
