@@ -1,6 +1,7 @@
 //! Adam (Kingma & Ba) over one flat parameter vector, with PyTorch's defaults but CleanRL's
 //! eps = 1e-5.
 
+use crate::kernels::{adam_update, sum_squares, AdamStep};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -19,24 +20,50 @@ impl Adam {
     }
 
     pub fn step(&mut self, params: &mut [f32], grads: &[f32], lr: f32) {
+        self.step_scaled(params, grads, lr, 1.0);
+    }
+
+    /// A step on `grad_scale · grads` (global-norm clipping folded into the same pass). Large
+    /// vectors are split in two halves on rayon: the update is element-wise, so the result does
+    /// not depend on the split.
+    pub fn step_scaled(&mut self, params: &mut [f32], grads: &[f32], lr: f32, grad_scale: f32) {
+        assert!(params.len() == grads.len() && params.len() == self.m.len(), "Adam: vector lengths");
         self.t += 1;
-        let bc1 = 1.0 - self.beta1.powi(self.t as i32);
-        let bc2 = 1.0 - self.beta2.powi(self.t as i32);
-        let step = lr / bc1;
-        for i in 0..params.len() {
-            let g = grads[i];
-            self.m[i] = self.beta1 * self.m[i] + (1.0 - self.beta1) * g;
-            self.v[i] = self.beta2 * self.v[i] + (1.0 - self.beta2) * g * g;
-            params[i] -= step * self.m[i] / ((self.v[i] / bc2).sqrt() + self.eps);
+        let s = AdamStep {
+            beta1: self.beta1,
+            beta2: self.beta2,
+            eps: self.eps,
+            step: lr / (1.0 - self.beta1.powi(self.t as i32)),
+            inv_bc2: 1.0 / (1.0 - self.beta2.powi(self.t as i32)),
+            grad_scale,
+        };
+        let (m, v) = (&mut self.m[..], &mut self.v[..]);
+        if params.len() < 1 << 16 {
+            return adam_update(params, grads, m, v, s);
         }
+        let h = params.len() / 2;
+        let (p0, p1) = params.split_at_mut(h);
+        let (m0, m1) = m.split_at_mut(h);
+        let (v0, v1) = v.split_at_mut(h);
+        let (g0, g1) = grads.split_at(h);
+        rayon::join(|| adam_update(p0, g0, m0, v0, s), || adam_update(p1, g1, m1, v1, s));
+    }
+}
+
+/// The factor that brings a gradient of L2 norm `norm` down to `max_norm` (1 if it is within).
+pub fn clip_factor(norm: f32, max_norm: f32) -> f32 {
+    if norm > max_norm {
+        max_norm / (norm + 1e-6)
+    } else {
+        1.0
     }
 }
 
 /// Scales `grads` so their global L2 norm is at most `max_norm`; returns the norm before.
 pub fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f32 {
-    let norm = grads.iter().map(|g| g * g).sum::<f32>().sqrt();
-    if norm > max_norm {
-        let s = max_norm / (norm + 1e-6);
+    let norm = sum_squares(grads).sqrt();
+    let s = clip_factor(norm, max_norm);
+    if s != 1.0 {
         grads.iter_mut().for_each(|g| *g *= s);
     }
     norm

@@ -5,6 +5,7 @@ pub mod adam;
 pub mod agent;
 pub mod checkpoint;
 pub mod dapg;
+pub mod kernels;
 pub mod mlp;
 pub mod normalizer;
 pub mod ppo;

@@ -1,4 +1,5 @@
-//! A tanh MLP with a hand-written forward and backward pass on matrixmultiply's sgemm.
+//! A tanh MLP with a hand-written forward and backward pass on `kernels` (matrixmultiply's
+//! sgemm for the big products, row loops for the thin ones).
 //!
 //! Written by hand because a general framework's per-op overhead dominates at PPO's sizes
 //! (40→256→256→8, batch 400): one fused pass here is three GEMMs forward and five backward,
@@ -6,6 +7,7 @@
 //! clipping and checkpoints treat as a single vector. Gradients are checked against finite
 //! differences of an independent f64 implementation (tests/gradients.rs).
 
+use crate::kernels;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -29,43 +31,6 @@ pub struct Cache {
 impl Cache {
     pub fn output(&self) -> &[f32] {
         self.acts.last().expect("forward ran")
-    }
-}
-
-/// C = alpha · A·B + beta · C for row-major A [m×k], B [k×n], C [m×n], with explicit strides.
-#[allow(clippy::too_many_arguments)]
-fn gemm(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    a_rs: usize,
-    a_cs: usize,
-    b: &[f32],
-    b_rs: usize,
-    b_cs: usize,
-    beta: f32,
-    c: &mut [f32],
-) {
-    debug_assert!(c.len() >= m * n);
-    // SAFETY: the strides describe matrices inside the slices (checked by the callers' shapes).
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            a_rs as isize,
-            a_cs as isize,
-            b.as_ptr(),
-            b_rs as isize,
-            b_cs as isize,
-            beta,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
     }
 }
 
@@ -132,9 +97,9 @@ impl Mlp {
             for _ in 0..batch {
                 z.extend_from_slice(&params[b.clone()]);
             }
-            gemm(batch, inp, out, &prev[l], inp, 1, &params[w], out, 1, 1.0, z);
+            kernels::gemm_nn(batch, inp, out, &prev[l], &params[w], z);
             if l + 1 < self.num_layers() {
-                z.iter_mut().for_each(|v| *v = tanh(*v));
+                kernels::tanh_in_place(z);
             }
         }
     }
@@ -156,18 +121,15 @@ impl Mlp {
             let (w, b) = self.layer_ranges(l);
             let a_prev = &cache.acts[l];
             // dW [in × out] += a_prevᵀ · δ
-            gemm(inp, batch, out, a_prev, 1, inp, &delta, out, 1, 1.0, &mut grads[w.clone()]);
+            kernels::gemm_tn(inp, batch, out, a_prev, &delta, &mut grads[w.clone()]);
             // db += Σ_rows δ
-            let gb = &mut grads[b];
-            for row in delta.chunks_exact(out) {
-                gb.iter_mut().zip(row).for_each(|(g, d)| *g += d);
-            }
+            kernels::add_row_sums(&mut grads[b], &delta);
             if l > 0 {
                 // δ_prev [batch × in] = δ · Wᵀ, times tanh' = 1 − a².
                 scratch.clear();
                 scratch.resize(batch * inp, 0.0);
-                gemm(batch, out, inp, &delta, out, 1, &params[w], 1, out, 0.0, scratch);
-                scratch.iter_mut().zip(a_prev).for_each(|(d, a)| *d *= 1.0 - a * a);
+                kernels::gemm_nt(batch, out, inp, &delta, &params[w], scratch);
+                kernels::tanh_backward(scratch, a_prev);
                 std::mem::swap(&mut delta, scratch);
             }
         }

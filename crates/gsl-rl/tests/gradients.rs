@@ -30,9 +30,11 @@ fn reference_forward(sizes: &[usize], params: &[f64], x: &[f64], batch: usize) -
 #[test]
 fn forward_and_gradients_match_finite_differences() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    for sizes in [vec![5, 7, 6, 3], vec![4, 9, 1], vec![3, 2]] {
+    // Batch 4 runs the thin-product loops, batch 24 with 20-wide layers runs sgemm.
+    for (sizes, batch) in
+        [(vec![5, 7, 6, 3], 4), (vec![4, 9, 1], 4), (vec![3, 2], 4), (vec![5, 20, 18, 3], 24)]
+    {
         let mlp = Mlp::new(&sizes);
-        let batch = 4;
         let params: Vec<f32> = (0..mlp.num_params).map(|_| rng.random_range(-0.8..0.8)).collect();
         let x: Vec<f32> = (0..batch * sizes[0]).map(|_| rng.random_range(-1.5..1.5)).collect();
         let c: Vec<f32> = (0..batch * mlp.output_dim()).map(|_| rng.random_range(-1.0..1.0)).collect();
