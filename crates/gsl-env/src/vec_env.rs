@@ -44,7 +44,22 @@ pub struct VecEnv<E: Env + Send> {
     variations: Vec<usize>,
     obs_dim: usize,
     action_dim: usize,
+    /// How environments are stepped: decided from the cost of the first steps (see `step`).
+    /// Each environment owns its state and random stream, so results do not depend on it.
+    schedule: Schedule,
 }
+
+/// Stepping on rayon costs ~10-30 µs of thread wake-ups per call: more than a whole Pendulum
+/// step, far less than eight physics steps. So the first `PROBE_STEPS` steps run on the calling
+/// thread, the next `PROBE_STEPS` on rayon, both timed, and the faster way is kept.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Schedule {
+    ProbeSerial { steps: u32, seconds: f64 },
+    ProbeParallel { steps: u32, seconds: f64, serial_seconds: f64 },
+    Serial,
+    Parallel,
+}
+const PROBE_STEPS: u32 = 8;
 
 impl<E: Env + Send> VecEnv<E> {
     /// `variations`: the subset episodes draw from (uniformly). Environment i draws its
@@ -61,6 +76,7 @@ impl<E: Env + Send> VecEnv<E> {
         if let Some(&v) = variations.iter().find(|&&v| v >= count) {
             return Err(EnvError::UnknownVariation { variation: v, count });
         }
+        let envs_len = envs.len();
         let slots = envs
             .into_iter()
             .enumerate()
@@ -70,7 +86,12 @@ impl<E: Env + Send> VecEnv<E> {
                 Slot { env, rng, obs: Vec::new(), ret: 0.0, len: 0 }
             })
             .collect();
-        let mut v = VecEnv { slots, variations, obs_dim, action_dim };
+        let schedule = if envs_len > 1 && rayon::current_num_threads() > 1 {
+            Schedule::ProbeSerial { steps: 0, seconds: 0.0 }
+        } else {
+            Schedule::Serial
+        };
+        let mut v = VecEnv { slots, variations, obs_dim, action_dim, schedule };
         v.reset()?;
         Ok(v)
     }
@@ -83,6 +104,19 @@ impl<E: Env + Send> VecEnv<E> {
     }
     pub fn action_dim(&self) -> usize {
         self.action_dim
+    }
+    /// Steps on rayon (`true`) or on the calling thread from now on, instead of deciding from
+    /// the first steps' cost. Results are the same either way.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.schedule = if parallel { Schedule::Parallel } else { Schedule::Serial };
+    }
+    /// Whether steps run on rayon; `None` while the first steps are being timed.
+    pub fn is_parallel(&self) -> Option<bool> {
+        match self.schedule {
+            Schedule::Serial => Some(false),
+            Schedule::Parallel => Some(true),
+            _ => None,
+        }
     }
     pub fn envs(&self) -> impl Iterator<Item = &E> {
         self.slots.iter().map(|s| &s.env)
@@ -128,33 +162,64 @@ impl<E: Env + Send> VecEnv<E> {
         }
         let variations = &self.variations;
         type Out = (f32, bool, bool, Option<Vec<f32>>, StepInfo, Option<EpisodeStats>);
-        let outs: Vec<Out> = self
-            .slots
-            .par_iter_mut()
-            .zip(actions.par_chunks(a))
-            .enumerate()
-            .map(|(i, (slot, act))| -> Result<Out, EnvError> {
-                let s = slot.env.step(act)?;
-                slot.ret += s.reward;
-                slot.len += 1;
-                let done = s.terminated || s.truncated;
-                let (final_obs, stats) = if done {
-                    let stats = EpisodeStats {
-                        env: i,
-                        variation: s.info.variation,
-                        episode_return: slot.ret,
-                        length: slot.len,
-                        success: s.info.success,
-                    };
-                    Self::reset_slot(slot, variations)?;
-                    (Some(s.obs), Some(stats))
-                } else {
-                    slot.obs = s.obs;
-                    (None, None)
+        let one = |i: usize, slot: &mut Slot<E>, act: &[f32]| -> Result<Out, EnvError> {
+            let s = slot.env.step(act)?;
+            slot.ret += s.reward;
+            slot.len += 1;
+            let done = s.terminated || s.truncated;
+            let (final_obs, stats) = if done {
+                let stats = EpisodeStats {
+                    env: i,
+                    variation: s.info.variation,
+                    episode_return: slot.ret,
+                    length: slot.len,
+                    success: s.info.success,
                 };
-                Ok((s.reward, s.terminated, s.truncated, final_obs, s.info, stats))
-            })
-            .collect::<Result<_, _>>()?;
+                Self::reset_slot(slot, variations)?;
+                (Some(s.obs), Some(stats))
+            } else {
+                slot.obs = s.obs;
+                (None, None)
+            };
+            Ok((s.reward, s.terminated, s.truncated, final_obs, s.info, stats))
+        };
+        let parallel = matches!(self.schedule, Schedule::Parallel | Schedule::ProbeParallel { .. });
+        let t = std::time::Instant::now();
+        let outs: Vec<Out> = if parallel {
+            self.slots
+                .par_iter_mut()
+                .zip(actions.par_chunks(a))
+                .enumerate()
+                .map(|(i, (slot, act))| one(i, slot, act))
+                .collect::<Result<_, _>>()?
+        } else {
+            self.slots
+                .iter_mut()
+                .zip(actions.chunks(a))
+                .enumerate()
+                .map(|(i, (slot, act))| one(i, slot, act))
+                .collect::<Result<_, _>>()?
+        };
+        let dt = t.elapsed().as_secs_f64();
+        self.schedule = match self.schedule {
+            Schedule::ProbeSerial { steps, seconds } if steps + 1 == PROBE_STEPS => {
+                Schedule::ProbeParallel { steps: 0, seconds: 0.0, serial_seconds: seconds + dt }
+            }
+            Schedule::ProbeSerial { steps, seconds } => {
+                Schedule::ProbeSerial { steps: steps + 1, seconds: seconds + dt }
+            }
+            Schedule::ProbeParallel { steps, seconds, serial_seconds } if steps + 1 == PROBE_STEPS => {
+                if seconds + dt < serial_seconds {
+                    Schedule::Parallel
+                } else {
+                    Schedule::Serial
+                }
+            }
+            Schedule::ProbeParallel { steps, seconds, serial_seconds } => {
+                Schedule::ProbeParallel { steps: steps + 1, seconds: seconds + dt, serial_seconds }
+            }
+            fixed => fixed,
+        };
         let mut step = VecStep { obs: self.observations(), ..Default::default() };
         for (r, term, trunc, fin, info, stats) in outs {
             step.rewards.push(r);

@@ -51,6 +51,25 @@ fn results_do_not_depend_on_thread_count() {
 }
 
 #[test]
+fn serial_and_parallel_stepping_agree() {
+    let run = |parallel: bool| {
+        let mut v = vec_env(4, (0..12).collect(), 3);
+        v.set_parallel(parallel);
+        let mut trace = Vec::new();
+        // 20-step episodes: three of them end and reset in each environment.
+        for t in 0..60 {
+            let s = v.step(&actions(t, 4)).unwrap();
+            trace.extend(s.obs.iter().map(|x| x.to_bits()));
+            trace.extend(s.rewards.iter().map(|x| x.to_bits()));
+            trace.extend(s.finished.iter().map(|e| (e.env * 1000 + e.variation) as u32));
+        }
+        assert_eq!(v.is_parallel(), Some(parallel));
+        trace
+    };
+    assert_eq!(run(false), run(true));
+}
+
+#[test]
 fn bad_subsets_and_action_lengths_are_errors() {
     let suite = Arc::new(FaucetSuite::builtin(3, 0).unwrap());
     let env = || TurnFaucet::new(suite.clone(), TaskConfig::default());

@@ -2,8 +2,9 @@
 //! global gradient-norm clipping and a target-KL early stop, laid out as CleanRL's
 //! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
 
-use crate::adam::{clip_grad_norm, Adam};
+use crate::adam::{clip_factor, Adam};
 use crate::agent::Agent;
+use crate::kernels::sum_squares;
 use crate::mlp::Cache;
 use gsl_env::{Env, EnvError, EpisodeStats, VecEnv};
 use rand::seq::SliceRandom;
@@ -315,40 +316,46 @@ impl Ppo {
         let mut demo_idx: Vec<usize> = demos.map_or(Vec::new(), |d| (0..d.actions.len() / ad).collect());
         let mut ws = Workspace::default();
         let mut stats = UpdateStats::default();
-        let (mut sum_pg, mut sum_v, mut sum_cf, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
-        let mut approx_kl = 0.0f64;
-        for epoch in 0..self.cfg.epochs {
-            idx.shuffle(&mut rng);
-            demo_idx.shuffle(&mut rng);
-            let (mut kl_sum, mut kl_n, mut demo_at) = (0.0f64, 0usize, 0usize);
-            for chunk in idx.chunks(mb) {
-                let m = chunk.len();
-                let demo_rows: Vec<usize> = if demo_idx.is_empty() {
-                    Vec::new()
-                } else {
-                    (0..m).map(|k| demo_idx[(demo_at + k) % demo_idx.len()]).collect()
-                };
-                demo_at += m;
-                let demo = demos
-                    .filter(|d| d.weight > 0.0 && !demo_rows.is_empty())
-                    .map(|d| (d, demo_rows.as_slice()));
-                let out = self.minibatch_gradient(ro, chunk, demo, &mut ws)?;
-                clip_grad_norm(&mut ws.grads, self.cfg.max_grad_norm);
-                self.adam.step(&mut self.agent.params, &ws.grads, lr);
-                kl_sum += out.kl_sum;
-                kl_n += m;
-                sum_pg += f64::from(out.pg_loss);
-                sum_v += f64::from(out.v_loss);
-                sum_cf += out.clipped as f64 / m as f64;
-                count += 1;
+        // The epochs run inside rayon's pool, so the joins in each minibatch step hand work to
+        // the other worker directly instead of waking the pool from outside twice per step.
+        let (sum_pg, sum_v, sum_cf, count, approx_kl) = rayon::scope(|_| -> Result<_, PpoError> {
+            let (mut sum_pg, mut sum_v, mut sum_cf, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+            let mut approx_kl = 0.0f64;
+            for epoch in 0..self.cfg.epochs {
+                idx.shuffle(&mut rng);
+                demo_idx.shuffle(&mut rng);
+                let (mut kl_sum, mut kl_n, mut demo_at) = (0.0f64, 0usize, 0usize);
+                for chunk in idx.chunks(mb) {
+                    let m = chunk.len();
+                    let demo_rows: Vec<usize> = if demo_idx.is_empty() {
+                        Vec::new()
+                    } else {
+                        (0..m).map(|k| demo_idx[(demo_at + k) % demo_idx.len()]).collect()
+                    };
+                    demo_at += m;
+                    let demo = demos
+                        .filter(|d| d.weight > 0.0 && !demo_rows.is_empty())
+                        .map(|d| (d, demo_rows.as_slice()));
+                    let out = self.minibatch_gradient(ro, chunk, demo, &mut ws)?;
+                    let norm = sum_squares(&ws.grads).sqrt();
+                    let scale = clip_factor(norm, self.cfg.max_grad_norm);
+                    self.adam.step_scaled(&mut self.agent.params, &ws.grads, lr, scale);
+                    kl_sum += out.kl_sum;
+                    kl_n += m;
+                    sum_pg += f64::from(out.pg_loss);
+                    sum_v += f64::from(out.v_loss);
+                    sum_cf += out.clipped as f64 / m as f64;
+                    count += 1;
+                }
+                // CleanRL's early stop: the approximate KL of the epoch just done.
+                approx_kl = kl_sum / kl_n.max(1) as f64;
+                stats.epochs_run = epoch + 1;
+                if self.cfg.target_kl.is_some_and(|t| approx_kl > f64::from(t)) {
+                    break;
+                }
             }
-            // CleanRL's early stop: the approximate KL of the epoch just done.
-            approx_kl = kl_sum / kl_n.max(1) as f64;
-            stats.epochs_run = epoch + 1;
-            if self.cfg.target_kl.is_some_and(|t| approx_kl > f64::from(t)) {
-                break;
-            }
-        }
+            Ok((sum_pg, sum_v, sum_cf, count, approx_kl))
+        })?;
         self.update += 1;
         let var_y = variance(&ro.returns);
         let resid: Vec<f32> = ro.returns.iter().zip(&ro.values).map(|(r, v)| r - v).collect();
@@ -375,6 +382,8 @@ impl Ppo {
     /// The gradient of one minibatch's loss into `ws.grads`:
     /// clipped surrogate + vf_coef · value loss − ent_coef · entropy, plus, with demonstrations,
     /// w · mean NLL of the demonstration actions (DAPG adds this term; it does not replace PPO's).
+    /// The policy's and the value's parts touch disjoint parameters, so each runs forward and
+    /// backward on its own thread.
     pub fn minibatch_gradient(
         &self,
         ro: &Rollout,
@@ -382,26 +391,53 @@ impl Ppo {
         demo: Option<(&DemoBatch, &[usize])>,
         ws: &mut Workspace,
     ) -> Result<MinibatchLoss, PpoError> {
+        let od = self.agent.obs_dim();
+        let Workspace { grads, obs, pc, vc, dc, s1, s2, demo_obs } = ws;
+        obs.clear();
+        for &i in chunk {
+            obs.extend_from_slice(&ro.obs[i * od..(i + 1) * od]);
+        }
+        grads.clear();
+        grads.resize(self.agent.params.len(), 0.0);
+        let (policy_grads, value_grads) = grads.split_at_mut(self.agent.critic_range().start);
+        let obs = &obs[..];
+        let (policy, v_loss) = rayon::join(
+            || self.policy_gradient(ro, chunk, obs, demo, policy_grads, pc, dc, s1, demo_obs),
+            || self.value_gradient(ro, chunk, obs, value_grads, vc, s2),
+        );
+        let out = MinibatchLoss { v_loss, ..policy };
+        if !out.pg_loss.is_finite() || !out.v_loss.is_finite() {
+            let value = if out.pg_loss.is_finite() { out.v_loss } else { out.pg_loss };
+            return Err(PpoError::NonFinite { update: self.update + 1, value });
+        }
+        Ok(out)
+    }
+
+    /// The policy's share of the minibatch gradient (actor weights, then log-std, in `g`).
+    #[allow(clippy::too_many_arguments)]
+    fn policy_gradient(
+        &self,
+        ro: &Rollout,
+        chunk: &[usize],
+        obs: &[f32],
+        demo: Option<(&DemoBatch, &[usize])>,
+        g: &mut [f32],
+        pc: &mut Cache,
+        dc: &mut Cache,
+        scratch: &mut Vec<f32>,
+        demo_obs: &mut Vec<f32>,
+    ) -> MinibatchLoss {
         let (od, ad) = (self.agent.obs_dim(), self.agent.act_dim());
-        let (ar, lsr, cr) = (self.agent.actor_range(), self.agent.log_std_range(), self.agent.critic_range());
         let m = chunk.len();
-        let gather = |src: &[f32], w: usize| -> Vec<f32> {
-            chunk.iter().flat_map(|&i| src[i * w..(i + 1) * w].iter().copied()).collect()
-        };
-        let (obs, act) = (gather(&ro.obs, od), gather(&ro.actions, ad));
+        let params = &self.agent.params[self.agent.actor_range()];
+        let actor = &self.agent.actor;
         let mut adv: Vec<f32> = chunk.iter().map(|&i| ro.advantages[i]).collect();
         if self.cfg.norm_adv && m > 1 {
             let mean = adv.iter().sum::<f32>() / m as f32;
             let std = (adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f32>() / (m - 1) as f32).sqrt();
             adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
         }
-        let params = &self.agent.params;
-        let (actor, critic) = (&self.agent.actor, &self.agent.critic);
-        let Workspace { grads, pc, vc, dc, s1, s2, demo_obs } = ws;
-        rayon::join(
-            || actor.forward(&params[ar.clone()], &obs, m, pc),
-            || critic.forward(&params[cr.clone()], &obs, m, vc),
-        );
+        actor.forward(params, obs, m, pc);
         let log_std: Vec<f32> = self.agent.log_std().to_vec();
         let inv_var: Vec<f32> = log_std.iter().map(|s| (-2.0 * s).exp()).collect();
         let mut g_mean = vec![0.0f32; m * ad];
@@ -409,7 +445,7 @@ impl Ppo {
         let mut out = MinibatchLoss::default();
         for (k, &i) in chunk.iter().enumerate() {
             let mean = &pc.output()[k * ad..(k + 1) * ad];
-            let a = &act[k * ad..(k + 1) * ad];
+            let a = &ro.actions[i * ad..(i + 1) * ad];
             let logratio = self.agent.log_prob(mean, a) - ro.logp[i];
             let ratio = logratio.exp();
             out.kl_sum += f64::from((ratio - 1.0) - logratio);
@@ -430,38 +466,14 @@ impl Ppo {
             }
         }
         out.pg_loss /= m as f32;
-        // Value loss 0.5 · mean (v − R)², optionally clipped as CleanRL.
-        let mut g_v = vec![0.0f32; m];
-        for (k, &i) in chunk.iter().enumerate() {
-            let (v, ret) = (vc.output()[k], ro.returns[i]);
-            let unclipped = (v - ret) * (v - ret);
-            let (loss, active) = if self.cfg.clip_vloss {
-                let vclip = ro.values[i] + (v - ro.values[i]).clamp(-self.cfg.clip_coef, self.cfg.clip_coef);
-                let c = (vclip - ret) * (vclip - ret);
-                (unclipped.max(c), unclipped >= c)
-            } else {
-                (unclipped, true)
-            };
-            out.v_loss += 0.5 * loss / m as f32;
-            if active {
-                g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
-            }
-        }
-        if !out.pg_loss.is_finite() || !out.v_loss.is_finite() {
-            let value = if out.pg_loss.is_finite() { out.v_loss } else { out.pg_loss };
-            return Err(PpoError::NonFinite { update: self.update + 1, value });
+        if !out.pg_loss.is_finite() {
+            return out;
         }
         // Entropy bonus: −ent_coef · H, and dH/dlog_std = 1.
         g_logstd.iter_mut().for_each(|g| *g -= self.cfg.ent_coef);
-        grads.clear();
-        grads.resize(params.len(), 0.0);
-        let (ga, rest) = grads.split_at_mut(lsr.start);
-        let (gl, gc) = rest.split_at_mut(ad);
+        let (ga, gl) = g.split_at_mut(actor.num_params);
         gl.iter_mut().zip(&g_logstd).for_each(|(g, d)| *g += d);
-        rayon::join(
-            || actor.backward(&params[ar.clone()], pc, &g_mean, ga, s1),
-            || critic.backward(&params[cr.clone()], vc, &g_v, gc, s2),
-        );
+        actor.backward(params, pc, &g_mean, ga, scratch);
         if let Some((d, rows)) = demo {
             let k = rows.len();
             demo_obs.clear();
@@ -471,7 +483,7 @@ impl Ppo {
             if self.cfg.normalize_obs {
                 self.agent.obs_norm.normalize(demo_obs);
             }
-            actor.forward(&params[ar.clone()], demo_obs, k, dc);
+            actor.forward(params, demo_obs, k, dc);
             let mut g_dm = vec![0.0f32; k * ad];
             for (r, &i) in rows.iter().enumerate() {
                 for j in 0..ad {
@@ -483,9 +495,47 @@ impl Ppo {
                     gl[j] += d.weight * (1.0 - z2) / k as f32;
                 }
             }
-            actor.backward(&params[ar.clone()], dc, &g_dm, ga, s1);
+            actor.backward(params, dc, &g_dm, ga, scratch);
         }
-        Ok(out)
+        out
+    }
+
+    /// The value's share: 0.5 · vf_coef · mean (v − R)² (optionally clipped as CleanRL) into
+    /// the critic's gradient `g`; returns the loss without the coefficient.
+    fn value_gradient(
+        &self,
+        ro: &Rollout,
+        chunk: &[usize],
+        obs: &[f32],
+        g: &mut [f32],
+        vc: &mut Cache,
+        scratch: &mut Vec<f32>,
+    ) -> f32 {
+        let m = chunk.len();
+        let params = &self.agent.params[self.agent.critic_range()];
+        let critic = &self.agent.critic;
+        critic.forward(params, obs, m, vc);
+        let mut g_v = vec![0.0f32; m];
+        let mut v_loss = 0.0f32;
+        for (k, &i) in chunk.iter().enumerate() {
+            let (v, ret) = (vc.output()[k], ro.returns[i]);
+            let unclipped = (v - ret) * (v - ret);
+            let (loss, active) = if self.cfg.clip_vloss {
+                let vclip = ro.values[i] + (v - ro.values[i]).clamp(-self.cfg.clip_coef, self.cfg.clip_coef);
+                let c = (vclip - ret) * (vclip - ret);
+                (unclipped.max(c), unclipped >= c)
+            } else {
+                (unclipped, true)
+            };
+            v_loss += 0.5 * loss / m as f32;
+            if active {
+                g_v[k] = self.cfg.vf_coef * (v - ret) / m as f32;
+            }
+        }
+        if v_loss.is_finite() {
+            critic.backward(params, vc, &g_v, g, scratch);
+        }
+        v_loss
     }
 }
 
@@ -493,6 +543,7 @@ impl Ppo {
 #[derive(Debug, Default)]
 pub struct Workspace {
     pub grads: Vec<f32>,
+    obs: Vec<f32>,
     pc: Cache,
     vc: Cache,
     dc: Cache,

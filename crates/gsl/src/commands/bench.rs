@@ -172,23 +172,34 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
 
     let threads = rayon::current_num_threads();
     for envs in [threads, 4 * threads] {
-        let all: Vec<usize> = (0..suite.len()).collect();
-        let list = (0..envs).map(|_| TurnFaucet::new(suite.clone(), cfg.clone())).collect();
-        let mut v = VecEnv::new(list, all, 0)?;
-        let rounds = steps / envs;
-        let t = Instant::now();
-        for _ in 0..rounds {
-            let a: Vec<f32> = (0..envs * 3).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-            v.step(&a)?;
+        // Forced serial, forced rayon, and VecEnv's own choice from timing its first steps.
+        for mode in [Some(false), Some(true), None] {
+            let all: Vec<usize> = (0..suite.len()).collect();
+            let list = (0..envs).map(|_| TurnFaucet::new(suite.clone(), cfg.clone())).collect();
+            let mut v = VecEnv::new(list, all, 0)?;
+            if let Some(parallel) = mode {
+                v.set_parallel(parallel);
+            }
+            let rounds = steps / envs;
+            let t = Instant::now();
+            for _ in 0..rounds {
+                let a: Vec<f32> = (0..envs * 3).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+                v.step(&a)?;
+            }
+            let way = |p: Option<bool>| if p == Some(true) { "rayon" } else { "serial" };
+            let config = match mode {
+                Some(p) => format!("VecEnv x{envs} {}", way(Some(p))),
+                None => format!("VecEnv x{envs} auto: {}", way(v.is_parallel())),
+            };
+            rows.push(EnvBenchRow {
+                config,
+                envs,
+                threads,
+                substeps: cfg.substeps,
+                steps_per_second: (rounds * envs) as f64 / t.elapsed().as_secs_f64(),
+                physics_fraction: None,
+            });
         }
-        rows.push(EnvBenchRow {
-            config: format!("VecEnv x{envs}"),
-            envs,
-            threads,
-            substeps: cfg.substeps,
-            steps_per_second: (rounds * envs) as f64 / t.elapsed().as_secs_f64(),
-            physics_fraction: None,
-        });
     }
     Ok(rows)
 }
@@ -328,13 +339,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
                 println!(
-                    "{:<14} {:>5} {:>8} {:>9} {:>12} {:>9}",
+                    "{:<24} {:>5} {:>8} {:>9} {:>12} {:>9}",
                     "config", "envs", "threads", "substeps", "steps/s", "physics"
                 );
                 for r in rows {
                     let phys = r.physics_fraction.map_or("-".into(), |f| format!("{:.0}%", 100.0 * f));
                     println!(
-                        "{:<14} {:>5} {:>8} {:>9} {:>12.0} {:>9}",
+                        "{:<24} {:>5} {:>8} {:>9} {:>12.0} {:>9}",
                         r.config, r.envs, r.threads, r.substeps, r.steps_per_second, phys
                     );
                 }
