@@ -84,7 +84,7 @@ pub fn gemm_nn(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]
     if m <= 16 || n == 1 {
         gemm_nn_small(m, k, n, a, b, c);
     } else {
-        sgemm(m, k, n, a, (k, 1), b, (n, 1), c);
+        sgemm(m, k, n, a, (k, 1), b, (n, 1), 1.0, c);
     }
 }
 
@@ -94,7 +94,7 @@ pub fn gemm_tn(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]
     if m <= 8 || n == 1 {
         gemm_tn_small(m, k, n, a, b, c);
     } else {
-        sgemm(m, k, n, a, (1, m), b, (n, 1), c);
+        sgemm(m, k, n, a, (1, m), b, (n, 1), 1.0, c);
     }
 }
 
@@ -104,7 +104,29 @@ pub fn gemm_nt(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]
     if m <= 16 || k == 1 {
         gemm_nt_small(m, k, n, a, b, c);
     } else {
-        sgemm(m, k, n, a, (k, 1), b, (1, k), c);
+        sgemm(m, k, n, a, (k, 1), b, (1, k), 1.0, c);
+    }
+}
+
+/// C = A · B (`gemm_nn` without reading C first).
+pub fn gemm_nn_into(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    check(m * k, a, k * n, b, m * n, c);
+    if m <= 16 || n == 1 {
+        c[..m * n].fill(0.0);
+        gemm_nn_small(m, k, n, a, b, c);
+    } else {
+        sgemm(m, k, n, a, (k, 1), b, (n, 1), 0.0, c);
+    }
+}
+
+/// C = A · Bᵀ (`gemm_nt` without reading C first).
+pub fn gemm_nt_into(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    check(m * k, a, n * k, b, m * n, c);
+    if m <= 16 || k == 1 {
+        c[..m * n].fill(0.0);
+        gemm_nt_small(m, k, n, a, b, c);
+    } else {
+        sgemm(m, k, n, a, (k, 1), b, (1, k), 0.0, c);
     }
 }
 
@@ -112,7 +134,8 @@ fn check(a_len: usize, a: &[f32], b_len: usize, b: &[f32], c_len: usize, c: &[f3
     assert!(a.len() >= a_len && b.len() >= b_len && c.len() >= c_len, "matrix shapes");
 }
 
-/// C += A·B through matrixmultiply, with (row, column) strides for A and B.
+/// C = A·B + beta·C through matrixmultiply, with (row, column) strides for A and B; with
+/// beta 0, C is only written.
 #[allow(clippy::too_many_arguments)]
 fn sgemm(
     m: usize,
@@ -122,6 +145,7 @@ fn sgemm(
     (a_rs, a_cs): (usize, usize),
     b: &[f32],
     (b_rs, b_cs): (usize, usize),
+    beta: f32,
     c: &mut [f32],
 ) {
     // SAFETY: `check` made sure the strided matrices lie inside the slices.
@@ -137,7 +161,7 @@ fn sgemm(
             b.as_ptr(),
             b_rs as isize,
             b_cs as isize,
-            1.0,
+            beta,
             c.as_mut_ptr(),
             n as isize,
             1,
@@ -246,6 +270,28 @@ dispatch!(
 #[inline(always)]
 fn tanh_imp<const F: bool>(x: &mut [f32]) {
     x.iter_mut().for_each(|v| *v = crate::mlp::tanh(*v));
+}
+
+dispatch!(
+    /// Each row of z ← tanh(row + bias): a hidden layer's activation.
+    pub fn bias_tanh(z: &mut [f32], bias: &[f32]) => bias_tanh_imp
+);
+#[inline(always)]
+fn bias_tanh_imp<const F: bool>(z: &mut [f32], bias: &[f32]) {
+    for row in z.chunks_exact_mut(bias.len()) {
+        row.iter_mut().zip(bias).for_each(|(v, b)| *v = crate::mlp::tanh(*v + b));
+    }
+}
+
+dispatch!(
+    /// Each row of z ← row + bias: the linear output layer.
+    pub fn add_bias(z: &mut [f32], bias: &[f32]) => add_bias_imp
+);
+#[inline(always)]
+fn add_bias_imp<const F: bool>(z: &mut [f32], bias: &[f32]) {
+    for row in z.chunks_exact_mut(bias.len()) {
+        row.iter_mut().zip(bias).for_each(|(v, b)| *v += b);
+    }
 }
 
 dispatch!(

@@ -92,19 +92,19 @@ impl Mlp {
             let (w, b) = self.layer_ranges(l);
             let (prev, rest) = cache.acts.split_at_mut(l + 1);
             let z = &mut rest[0];
-            z.clear();
-            // Start from the bias in every row, then add A·W.
-            for _ in 0..batch {
-                z.extend_from_slice(&params[b.clone()]);
-            }
-            kernels::gemm_nn(batch, inp, out, &prev[l], &params[w], z);
+            // Same length on every call of a training loop: no fill, the product overwrites.
+            z.resize(batch * out, 0.0);
+            kernels::gemm_nn_into(batch, inp, out, &prev[l], &params[w], z);
             if l + 1 < self.num_layers() {
-                kernels::tanh_in_place(z);
+                kernels::bias_tanh(z, &params[b]);
+            } else {
+                kernels::add_bias(z, &params[b]);
             }
         }
     }
 
-    /// Backward pass: accumulates dLoss/dparams into `grads` given dLoss/doutput.
+    /// Backward pass: accumulates dLoss/dparams into `grads` given dLoss/doutput. `scratch`
+    /// holds the two δ buffers between calls (grown once, never cleared).
     pub fn backward(
         &self,
         params: &[f32],
@@ -115,22 +115,28 @@ impl Mlp {
     ) {
         let batch = cache.batch;
         assert_eq!(grad_out.len(), batch * self.output_dim(), "gradient shape");
-        let mut delta = grad_out.to_vec();
+        let widest = self.sizes[1..self.sizes.len() - 1].iter().copied().max().unwrap_or(0);
+        if scratch.len() < 2 * batch * widest {
+            scratch.resize(2 * batch * widest, 0.0);
+        }
+        let (mut free, mut filled) = scratch.split_at_mut(batch * widest);
+        let mut first = true;
         for l in (0..self.num_layers()).rev() {
             let (inp, out) = (self.sizes[l], self.sizes[l + 1]);
             let (w, b) = self.layer_ranges(l);
             let a_prev = &cache.acts[l];
+            let delta: &[f32] = if first { grad_out } else { &filled[..batch * out] };
             // dW [in × out] += a_prevᵀ · δ
-            kernels::gemm_tn(inp, batch, out, a_prev, &delta, &mut grads[w.clone()]);
+            kernels::gemm_tn(inp, batch, out, a_prev, delta, &mut grads[w.clone()]);
             // db += Σ_rows δ
-            kernels::add_row_sums(&mut grads[b], &delta);
+            kernels::add_row_sums(&mut grads[b], delta);
             if l > 0 {
                 // δ_prev [batch × in] = δ · Wᵀ, times tanh' = 1 − a².
-                scratch.clear();
-                scratch.resize(batch * inp, 0.0);
-                kernels::gemm_nt(batch, out, inp, &delta, &params[w], scratch);
-                kernels::tanh_backward(scratch, a_prev);
-                std::mem::swap(&mut delta, scratch);
+                let next = &mut free[..batch * inp];
+                kernels::gemm_nt_into(batch, out, inp, delta, &params[w], next);
+                kernels::tanh_backward(next, a_prev);
+                std::mem::swap(&mut free, &mut filled);
+                first = false;
             }
         }
     }

@@ -2,7 +2,10 @@
 //! and Adam's fused, split update against the textbook formula.
 
 use gsl_rl::adam::{clip_grad_norm, Adam};
-use gsl_rl::kernels::{gemm_nn, gemm_nn_small, gemm_nt, gemm_nt_small, gemm_tn, gemm_tn_small, sum_squares};
+use gsl_rl::kernels::{
+    gemm_nn, gemm_nn_into, gemm_nn_small, gemm_nt, gemm_nt_into, gemm_nt_small, gemm_tn, gemm_tn_small,
+    sum_squares,
+};
 use rand::{Rng, SeedableRng};
 
 type Kernel = fn(usize, usize, usize, &[f32], &[f32], &mut [f32]);
@@ -25,6 +28,13 @@ fn reference(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &[f32], ta: 
         }
     }
     out
+}
+
+fn close(name: &str, (m, k, n): (usize, usize, usize), got: &[f32], want: &[f64]) {
+    let tol = 4e-5 * (k as f64).sqrt();
+    for (i, (got, want)) in got.iter().zip(want).enumerate() {
+        assert!((f64::from(*got) - want).abs() < tol, "{name} {m}x{k}x{n} [{i}]: {got} vs {want}");
+    }
 }
 
 #[test]
@@ -55,10 +65,17 @@ fn every_product_path_matches_f64_loops() {
             let mut c = c0.clone();
             f(m, k, n, &a, &b, &mut c);
             let want = reference(m, k, n, &a, &b, &c0, ta, tb);
-            for (i, (got, want)) in c.iter().zip(&want).enumerate() {
-                let tol = 1e-5 * (k as f64).sqrt() * 4.0;
-                assert!((f64::from(*got) - want).abs() < tol, "{name} {m}x{k}x{n} [{i}]: {got} vs {want}");
-            }
+            close(name, (m, k, n), &c, &want);
+        }
+        // The overwriting forms ignore what C held (NaN here).
+        let (a, b) = (random(&mut rng, m * k), random(&mut rng, k * n));
+        let zero = vec![0.0; m * n];
+        for (name, f, tb) in
+            [("gemm_nn_into", gemm_nn_into as Kernel, false), ("gemm_nt_into", gemm_nt_into, true)]
+        {
+            let mut c = vec![f32::NAN; m * n];
+            f(m, k, n, &a, &b, &mut c);
+            close(name, (m, k, n), &c, &reference(m, k, n, &a, &b, &zero, false, tb));
         }
     }
 }
