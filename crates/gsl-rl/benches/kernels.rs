@@ -1,0 +1,99 @@
+//! `cargo bench -p gsl-rl`: products of a PPO step at the paper's sizes, each through our row
+//! loops and through matrixmultiply's sgemm (why thin shapes take the loops and the big one does
+//! not), and the whole minibatch step (policy and value forward, loss, backward, Adam) for
+//! Pendulum and the faucet.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gsl_rl::kernels::{gemm_nn_small, gemm_tn_small};
+use gsl_rl::{Ppo, PpoConfig, Rollout, Workspace};
+use rand::{Rng, SeedableRng};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn random(rng: &mut impl Rng, n: usize) -> Vec<f32> {
+    (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()
+}
+
+/// C += op(A) · B through sgemm; `ta`: A is stored [k×m].
+#[allow(clippy::too_many_arguments)]
+fn sgemm(m: usize, k: usize, n: usize, a: &[f32], ta: bool, b: &[f32], c: &mut [f32]) {
+    let (rsa, csa) = if ta { (1, m as isize) } else { (k as isize, 1) };
+    // SAFETY: the slices hold [m×k] (or [k×m]), [k×n] and [m×n] values.
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            rsa,
+            csa,
+            b.as_ptr(),
+            n as isize,
+            1,
+            1.0,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        )
+    }
+}
+
+fn products(c: &mut Criterion) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut group = c.benchmark_group("product");
+    group.sample_size(30).warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1));
+    // (m, k, n): collect's batch of 4 through the hidden layer, the value head, the big layer.
+    for (m, k, n) in [(4, 256, 256), (400, 256, 1), (400, 256, 256)] {
+        let (a, b, mut out) = (random(&mut rng, m * k), random(&mut rng, k * n), vec![0.0; m * n]);
+        group.bench_function(format!("nn {m}x{k}x{n} row loops"), |bench| {
+            bench.iter(|| gemm_nn_small(m, k, n, black_box(&a), black_box(&b), &mut out))
+        });
+        group.bench_function(format!("nn {m}x{k}x{n} sgemm"), |bench| {
+            bench.iter(|| sgemm(m, k, n, black_box(&a), false, black_box(&b), &mut out))
+        });
+    }
+    // The input layer's weight gradient: inputsᵀ [3×400] · δ [400×256].
+    let (m, k, n) = (3, 400, 256);
+    let (a, b, mut out) = (random(&mut rng, k * m), random(&mut rng, k * n), vec![0.0; m * n]);
+    group.bench_function("tn 3x400x256 row loops", |bench| {
+        bench.iter(|| gemm_tn_small(m, k, n, black_box(&a), black_box(&b), &mut out))
+    });
+    group.bench_function("tn 3x400x256 sgemm", |bench| {
+        bench.iter(|| sgemm(m, k, n, black_box(&a), true, black_box(&b), &mut out))
+    });
+    group.finish();
+}
+
+fn minibatch_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("minibatch step");
+    group.sample_size(20).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+    for (name, od, ad) in [("pendulum 3->256->256->1", 3, 1), ("faucet 40->256->256->8", 40, 8)] {
+        let n = 400;
+        let mut ppo = Ppo::new(PpoConfig::default(), od, ad, 1.0, 0).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let ro = Rollout {
+            obs: random(&mut rng, n * od),
+            actions: random(&mut rng, n * ad),
+            logp: random(&mut rng, n).iter().map(|v| v - 1.0).collect(),
+            values: random(&mut rng, n),
+            advantages: random(&mut rng, n),
+            returns: random(&mut rng, n),
+            ..Default::default()
+        };
+        let chunk: Vec<usize> = (0..n).collect();
+        let mut ws = Workspace::default();
+        group.bench_function(name, |bench| {
+            bench.iter(|| {
+                ppo.minibatch_gradient(&ro, &chunk, None, &mut ws).unwrap();
+                let norm = gsl_rl::kernels::sum_squares(&ws.grads).sqrt();
+                let scale = gsl_rl::adam::clip_factor(norm, 0.5);
+                ppo.adam.step_scaled(&mut ppo.agent.params, &ws.grads, 1e-6, scale);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, products, minibatch_step);
+criterion_main!(benches);
