@@ -1,9 +1,10 @@
 //! The dense loops under the MLP, Adam and gradient clipping.
 //!
 //! Matrix products go to matrixmultiply's sgemm, except thin ones: a batch of a few rows (one
-//! action per environment while collecting), a 3-wide input layer, a 1-wide value head.
-//! sgemm packs both operands on every call, which at those shapes costs more than the
-//! arithmetic (4×256×256: 30 µs in sgemm, a few µs here), so they run as plain row loops.
+//! action per environment while collecting), a 1-wide value head, the weight gradient of a
+//! 3-wide input layer. sgemm packs both operands on every call, which at those shapes costs more
+//! than the arithmetic (4×256×256: 24.6 µs in sgemm, 12.3 µs here; `cargo bench -p gsl-rl`), so
+//! they run as row loops.
 //!
 //! Written by hand, not taken from a crate: no maintained crate offers "small GEMM plus Adam"
 //! for f32 slices with runtime CPU dispatch. Each loop is compiled twice, once for AVX2+FMA
@@ -261,15 +262,6 @@ fn nt_small<const F: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c
             }
         }
     }
-}
-
-dispatch!(
-    /// x ← tanh(x), element-wise (`mlp::tanh`).
-    pub fn tanh_in_place(x: &mut [f32]) => tanh_imp
-);
-#[inline(always)]
-fn tanh_imp<const F: bool>(x: &mut [f32]) {
-    x.iter_mut().for_each(|v| *v = crate::mlp::tanh(*v));
 }
 
 dispatch!(
