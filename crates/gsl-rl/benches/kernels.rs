@@ -86,9 +86,7 @@ fn minibatch_step(c: &mut Criterion) {
         group.bench_function(name, |bench| {
             bench.iter(|| {
                 ppo.minibatch_gradient(&ro, &chunk, None, &mut ws).unwrap();
-                let norm = gsl_rl::kernels::sum_squares(&ws.grads).sqrt();
-                let scale = gsl_rl::adam::clip_factor(norm, 0.5);
-                ppo.adam.step_scaled(&mut ppo.agent.params, &ws.grads, 1e-6, scale);
+                ppo.apply_gradient(&ws.grads, 1e-6);
             })
         });
     }

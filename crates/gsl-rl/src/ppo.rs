@@ -337,9 +337,7 @@ impl Ppo {
                         .filter(|d| d.weight > 0.0 && !demo_rows.is_empty())
                         .map(|d| (d, demo_rows.as_slice()));
                     let out = self.minibatch_gradient(ro, chunk, demo, &mut ws)?;
-                    let norm = sum_squares(&ws.grads).sqrt();
-                    let scale = clip_factor(norm, self.cfg.max_grad_norm);
-                    self.adam.step_scaled(&mut self.agent.params, &ws.grads, lr, scale);
+                    self.apply_gradient(&ws.grads, lr);
                     kl_sum += out.kl_sum;
                     kl_n += m;
                     sum_pg += f64::from(out.pg_loss);
@@ -377,6 +375,13 @@ impl Ppo {
         stats.learning_rate = f64::from(lr);
         stats.samples_per_second = n as f64 / (ro.collect_seconds + t0.elapsed().as_secs_f64());
         Ok(stats)
+    }
+
+    /// One optimiser step on a minibatch gradient: global-norm clipping to `max_grad_norm`,
+    /// folded into Adam's pass.
+    pub fn apply_gradient(&mut self, grads: &[f32], lr: f32) {
+        let scale = clip_factor(sum_squares(grads).sqrt(), self.cfg.max_grad_norm);
+        self.adam.step_scaled(&mut self.agent.params, grads, lr, scale);
     }
 
     /// The gradient of one minibatch's loss into `ws.grads`:

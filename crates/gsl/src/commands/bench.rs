@@ -246,7 +246,6 @@ pub fn ppo_bench(steps: u64, num_envs: usize) -> Result<PpoBench> {
 
 /// Median milliseconds of one minibatch step (policy + value), as `gsl bench ppo-step`.
 pub fn ppo_step_ms(obs_dim: usize, act_dim: usize) -> Result<f64> {
-    use gsl_rl::adam::clip_grad_norm;
     use gsl_rl::{Ppo, PpoConfig, Rollout, Workspace};
     use rand::{Rng, SeedableRng};
     let n = 400;
@@ -268,8 +267,7 @@ pub fn ppo_step_ms(obs_dim: usize, act_dim: usize) -> Result<f64> {
     for i in 0..220 {
         let t = Instant::now();
         ppo.minibatch_gradient(&ro, &chunk, None, &mut ws)?;
-        clip_grad_norm(&mut ws.grads, 0.5);
-        ppo.adam.step(&mut ppo.agent.params, &ws.grads, 3e-4);
+        ppo.apply_gradient(&ws.grads, 3e-4);
         if i >= 20 {
             times.push(t.elapsed().as_secs_f64());
         }
