@@ -7,6 +7,7 @@
 
 pub mod env;
 pub mod faucet;
+pub mod panda;
 pub mod pendulum;
 pub mod vec_env;
 

@@ -63,8 +63,7 @@ impl RunView {
         }
         let text = std::fs::read_to_string(&cfg_path)
             .with_context(|| format!("cannot read {}", cfg_path.display()))?;
-        let cfg = RunConfig::parse_over(RunConfig::default(), &text)
-            .with_context(|| cfg_path.display().to_string())?;
+        let cfg = RunConfig::parse_saved(&text).with_context(|| cfg_path.display().to_string())?;
         let phase = |n: &str| dir.join("phases").join(n);
         let phases = phase_names(cfg.partition.k)
             .into_iter()

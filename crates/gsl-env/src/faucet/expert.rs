@@ -1,8 +1,15 @@
 //! The scripted expert: reads the true geometry, goes behind the target handle and pushes it
 //! the way it turns. It proves every variation solvable and is a demonstration source.
+//!
+//! The same waypoints drive both agents: the fingertip's centre, or the Panda's TCP with the
+//! gripper closed and pointing along the handle's axis into it (fixed for the episode), turned
+//! into the controller's action (a TCP-frame pose delta, or joint deltas through inverse
+//! kinematics).
 
-use super::task::{Privileged, TurnFaucet};
-use rapier3d::math::Vector;
+use super::task::{AgentKind, Privileged, TurnFaucet};
+use crate::panda::{self, Controller, PandaModel};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d::math::{Rotation, Vector};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Phase {
@@ -23,6 +30,8 @@ enum Phase {
 #[derive(Debug, Clone, Default)]
 pub struct Expert {
     phase: Phase,
+    /// The Panda's TCP orientation for this episode (chosen at its first step).
+    grip: Option<Rotation>,
 }
 
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
@@ -33,14 +42,24 @@ const FAR_CLEARANCE: f32 = 0.15;
 impl Expert {
     pub fn reset(&mut self) {
         self.phase = Phase::Rise;
+        self.grip = None;
     }
 
-    /// The action for the current state of `env` (which must have been reset).
-    pub fn act(&mut self, env: &TurnFaucet) -> [f32; 3] {
+    /// The action for the current state of `env` (which must have been reset), of the env's
+    /// action length.
+    pub fn act(&mut self, env: &TurnFaucet) -> Vec<f32> {
         let p = env.privileged().expect("expert needs a running episode");
         let target = self.target(&p);
-        let a = (target - p.ee) / env.config.action_scale;
-        a.clamp(Vector::splat(-1.0), Vector::splat(1.0)).to_array()
+        match env.config.agent {
+            AgentKind::Fingertip => {
+                let a = (target - p.ee) / env.config.action_scale;
+                a.clamp(Vector::splat(-1.0), Vector::splat(1.0)).to_array().to_vec()
+            }
+            AgentKind::Panda => {
+                let grip = *self.grip.get_or_insert_with(|| grip_orientation(&p));
+                panda_action(env, &p, target, grip)
+            }
+        }
     }
 
     fn target(&mut self, p: &Privileged) -> Vector {
@@ -79,6 +98,68 @@ impl Expert {
                     return p.ee + p.tangent * 0.06 + perp * 1.5;
                 }
             }
+        }
+    }
+}
+
+/// Fingers pointing along the handle's axis into it (−outward), the fingers' opening direction
+/// along the handle's radius at the start, so the closed pads meet the handle broadside.
+fn grip_orientation(p: &Privileged) -> Rotation {
+    let z = -p.outward;
+    let mut y = p.radial - z * p.radial.dot(z);
+    if y.length() < 1e-3 {
+        y = z.any_orthonormal_vector();
+    }
+    let y = y.normalize();
+    let x = y.cross(z);
+    Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z))
+}
+
+fn to_na(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+fn rot_na(r: Rotation) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::new(r.w as f64, r.x as f64, r.y as f64, r.z as f64))
+}
+
+/// The controller's action that moves the TCP towards `target` with orientation `grip`, the
+/// gripper closed.
+fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation) -> Vec<f32> {
+    let tcp_rot = rot_na(p.tcp_rotation);
+    let goal_rot = rot_na(grip);
+    let base = Vector::from(super::task::PANDA_BASE);
+    match env.config.controller {
+        Controller::PdJointDeltaPos => {
+            let scene = env.scene().expect("running episode");
+            let arm = scene.arm().expect("a Panda scene");
+            let qpos = arm.qpos(&scene.world);
+            let q: Vec<f64> = qpos[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+            // One control step's worth of the way (≤ 0.1 m, ≤ 0.1 rad), solved exactly.
+            let step = (target - p.ee).clamp_length_max(0.1);
+            let rot_err = (goal_rot * tcp_rot.inverse()).scaled_axis();
+            let rot_step = if rot_err.norm() > 0.1 { rot_err * (0.1 / rot_err.norm()) } else { rot_err };
+            let goal = Isometry3::from_parts(
+                nalgebra::Translation3::from(to_na(p.ee + step - base)),
+                UnitQuaternion::from_scaled_axis(rot_step) * tcp_rot,
+            );
+            let m = PandaModel::get();
+            let sol = m.inverse_kinematics(&goal, &q);
+            let mut a: Vec<f32> = (0..panda::ARM_DOF)
+                .map(|i| sol.map_or(0.0, |s| ((s[i] - q[i]) / 0.1).clamp(-1.0, 1.0) as f32))
+                .collect();
+            a.push(-1.0);
+            a
+        }
+        _ => {
+            let inv = tcp_rot.inverse();
+            let dp = inv * to_na(target - p.ee) / panda::controller::POS_BOUND;
+            let dr = (inv * goal_rot).scaled_axis() / panda::controller::ROT_BOUND;
+            let dr = if dr.norm() > 1.0 { dr / dr.norm() } else { dr };
+            let mut a: Vec<f32> = dp.iter().map(|v| v.clamp(-1.0, 1.0) as f32).collect();
+            a.extend(dr.iter().map(|&v| v as f32));
+            a.push(-1.0);
+            a
         }
     }
 }

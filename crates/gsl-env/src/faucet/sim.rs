@@ -178,6 +178,49 @@ impl Default for EffectorParams {
     }
 }
 
+/// How the object's parts move: the fingertip task keeps the generator's per-faucet joint
+/// dynamics and light handles in zero gravity; the Panda task applies ManiSkill2's settings to
+/// every object (`_load_articulations`, `_set_switch_links`) under gravity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectPhysics {
+    /// kg/m³ of every moving part.
+    pub density: f32,
+    pub gravity: f32,
+    /// (friction, damping) of every switch joint; `None` keeps the object's own.
+    pub switch_dynamics: Option<(f32, f32)>,
+    /// (friction, damping) of every other joint; `None` keeps the object's own.
+    pub other_dynamics: Option<(f32, f32)>,
+    /// Contact friction of the object's surfaces.
+    pub friction: f32,
+}
+
+impl ObjectPhysics {
+    pub const FINGERTIP: ObjectPhysics = ObjectPhysics {
+        density: HANDLE_DENSITY,
+        gravity: 0.0,
+        switch_dynamics: None,
+        other_dynamics: None,
+        friction: 0.8,
+    };
+    /// ManiSkill2 TurnFaucet-v0: density 8,000; every joint friction 1.0 and damping 10, switches
+    /// 0.1 and 2; SAPIEN's default material (friction 0.3); gravity 9.81.
+    pub const MANISKILL: ObjectPhysics = ObjectPhysics {
+        density: 8_000.0,
+        gravity: 9.81,
+        switch_dynamics: Some((0.1, 2.0)),
+        other_dynamics: Some((1.0, 10.0)),
+        friction: crate::panda::arm::LINK_FRICTION,
+    };
+}
+
+/// What acts on the object.
+pub enum Agent {
+    /// The floating ball and its settings.
+    Fingertip { body: RigidBodyHandle, params: EffectorParams },
+    /// A Panda arm.
+    Panda(Box<crate::panda::Arm>),
+}
+
 /// A live scene.
 pub struct Scene {
     pub world: PhysicsWorld,
@@ -186,9 +229,89 @@ pub struct Scene {
     pub joints: Vec<MultibodyJointHandle>,
     /// Degree-of-freedom index of each joint in its multibody.
     pub dofs: Vec<usize>,
-    pub effector: RigidBodyHandle,
-    pub effector_params: EffectorParams,
+    pub agent: Agent,
     pub base_pose: Pose,
+}
+
+/// Collision membership: the object's links, the agent, the ground.
+const GROUND: Group = Group::GROUP_3;
+
+fn new_world(dt: f32, gravity: f32) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, -gravity);
+    world.integration_parameters.dt = dt;
+    // Handles are centimetres across: rapier's defaults are tuned for metre-sized bodies
+    // (2 cm speculative margin, contacts recycled until a pair moves 5 cm), which here
+    // leave stale "ghost" contacts that stop the fingertip short of the surface.
+    // A length unit of 10 cm scales those to 2 mm and 5 mm.
+    world.integration_parameters.length_unit = 0.1;
+    world
+}
+
+/// Inserts the object at `base_pose` with every joint at its lower limit.
+fn insert_object(
+    world: &mut PhysicsWorld,
+    plan: &ObjectPlan,
+    base_pose: Pose,
+    physics: &ObjectPhysics,
+) -> (Vec<RigidBodyHandle>, Vec<MultibodyJointHandle>, Vec<usize>) {
+    let object_groups = InteractionGroups::new(OBJECT, EFFECTOR, InteractionTestMode::And);
+    let mut bodies = Vec::new();
+    for (i, b) in plan.bodies.iter().enumerate() {
+        let builder =
+            if i == 0 { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic().can_sleep(false) };
+        let h = world.insert_body(builder.pose(base_pose * b.rest_pose));
+        for (pose, shape) in &b.shapes {
+            world.insert_collider(
+                ColliderBuilder::new(shape.clone())
+                    .position(*pose)
+                    .density(physics.density)
+                    .friction(physics.friction)
+                    .collision_groups(object_groups),
+                Some(h),
+            );
+        }
+        bodies.push(h);
+    }
+    let mut joints = Vec::new();
+    for j in &plan.joints {
+        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(j.frame_in_parent)
+            .local_frame2(j.frame_in_child)
+            .limits(JointAxis::AngX, [j.lower, j.upper]);
+        let h = world
+            .multibody_joints
+            .insert(bodies[j.parent_body], bodies[j.child_body], joint, true)
+            .expect("object joints form a tree");
+        joints.push(h);
+    }
+    // Collapse the fixed root to zero degrees of freedom, then set each joint's state.
+    let mut dofs = Vec::new();
+    for (i, (j, &h)) in plan.joints.iter().zip(&joints).enumerate() {
+        let (mb, link) = world.multibody_joints.get_mut(h).expect("just inserted");
+        mb.forward_kinematics(&world.bodies, true);
+        let dof = mb.link(link).expect("link").assembly_id();
+        let own = (j.friction, j.damping);
+        let (friction, damping) = if plan.switches.contains(&i) {
+            physics.switch_dynamics.unwrap_or(own)
+        } else {
+            physics.other_dynamics.unwrap_or(own)
+        };
+        mb.damping_mut()[dof] = damping;
+        mb.frictions_mut()[dof] = friction;
+        if j.lower != 0.0 {
+            let mut disp = vec![0.0; mb.ndofs()];
+            disp[dof] = j.lower;
+            mb.apply_displacements(&disp);
+        }
+        dofs.push(dof);
+    }
+    for &h in &joints {
+        let (mb, _) = world.multibody_joints.get_mut(h).expect("inserted");
+        mb.forward_kinematics(&world.bodies, true);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+    }
+    (bodies, joints, dofs)
 }
 
 impl Scene {
@@ -201,64 +324,9 @@ impl Scene {
         effector: EffectorParams,
         dt: f32,
     ) -> Scene {
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::ZERO;
-        world.integration_parameters.dt = dt;
-        // Handles are centimetres across: rapier's defaults are tuned for metre-sized bodies
-        // (2 cm speculative margin, contacts recycled until a pair moves 5 cm), which here
-        // leave stale "ghost" contacts that stop the fingertip short of the surface.
-        // A length unit of 10 cm scales those to 2 mm and 5 mm.
-        world.integration_parameters.length_unit = 0.1;
-        let object_groups = InteractionGroups::new(OBJECT, EFFECTOR, InteractionTestMode::And);
-        let mut bodies = Vec::new();
-        for (i, b) in plan.bodies.iter().enumerate() {
-            let builder =
-                if i == 0 { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic().can_sleep(false) };
-            let h = world.insert_body(builder.pose(base_pose * b.rest_pose));
-            for (pose, shape) in &b.shapes {
-                world.insert_collider(
-                    ColliderBuilder::new(shape.clone())
-                        .position(*pose)
-                        .density(HANDLE_DENSITY)
-                        .friction(0.8)
-                        .collision_groups(object_groups),
-                    Some(h),
-                );
-            }
-            bodies.push(h);
-        }
-        let mut joints = Vec::new();
-        for j in &plan.joints {
-            let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                .local_frame1(j.frame_in_parent)
-                .local_frame2(j.frame_in_child)
-                .limits(JointAxis::AngX, [j.lower, j.upper]);
-            let h = world
-                .multibody_joints
-                .insert(bodies[j.parent_body], bodies[j.child_body], joint, true)
-                .expect("object joints form a tree");
-            joints.push(h);
-        }
-        // Collapse the fixed root to zero degrees of freedom, then set each joint's state.
-        let mut dofs = Vec::new();
-        for (j, &h) in plan.joints.iter().zip(&joints) {
-            let (mb, link) = world.multibody_joints.get_mut(h).expect("just inserted");
-            mb.forward_kinematics(&world.bodies, true);
-            let dof = mb.link(link).expect("link").assembly_id();
-            mb.damping_mut()[dof] = j.damping;
-            mb.frictions_mut()[dof] = j.friction;
-            if j.lower != 0.0 {
-                let mut disp = vec![0.0; mb.ndofs()];
-                disp[dof] = j.lower;
-                mb.apply_displacements(&disp);
-            }
-            dofs.push(dof);
-        }
-        for &h in &joints {
-            let (mb, _) = world.multibody_joints.get_mut(h).expect("inserted");
-            mb.forward_kinematics(&world.bodies, true);
-            mb.update_rigid_bodies(&mut world.bodies, true);
-        }
+        let physics = ObjectPhysics::FINGERTIP;
+        let mut world = new_world(dt, physics.gravity);
+        let (bodies, joints, dofs) = insert_object(&mut world, &plan, base_pose, &physics);
         let ee = world.insert_body(
             RigidBodyBuilder::dynamic().translation(effector_at).lock_rotations().can_sleep(false),
         );
@@ -272,7 +340,53 @@ impl Scene {
                 .collision_groups(InteractionGroups::new(EFFECTOR, OBJECT, InteractionTestMode::And)),
             Some(ee),
         );
-        Scene { world, plan, bodies, joints, dofs, effector: ee, effector_params: effector, base_pose }
+        Scene {
+            world,
+            plan,
+            bodies,
+            joints,
+            dofs,
+            agent: Agent::Fingertip { body: ee, params: effector },
+            base_pose,
+        }
+    }
+
+    /// The object at `base_pose` (lower limits), a Panda with its base at `robot_base` and joint
+    /// positions `qpos`, the ground plane under both.
+    pub fn with_panda(
+        plan: Arc<ObjectPlan>,
+        base_pose: Pose,
+        robot_base: Pose,
+        qpos: &[f64; crate::panda::DOF],
+        colliders: crate::panda::ArmColliders,
+        dt: f32,
+    ) -> Scene {
+        let physics = ObjectPhysics::MANISKILL;
+        let mut world = new_world(dt, physics.gravity);
+        let (bodies, joints, dofs) = insert_object(&mut world, &plan, base_pose, &physics);
+        let ground = world.insert_body(RigidBodyBuilder::fixed());
+        world.insert_collider(
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
+                .friction(physics.friction)
+                .collision_groups(InteractionGroups::new(GROUND, EFFECTOR, InteractionTestMode::And)),
+            Some(ground),
+        );
+        let arm = crate::panda::Arm::insert(
+            &mut world,
+            robot_base,
+            qpos,
+            InteractionGroups::new(EFFECTOR, OBJECT | GROUND, InteractionTestMode::And),
+            colliders,
+            crate::panda::DriveParams::default(),
+        );
+        Scene { world, plan, bodies, joints, dofs, agent: Agent::Panda(Box::new(arm)), base_pose }
+    }
+
+    pub fn arm(&self) -> Option<&crate::panda::Arm> {
+        match &self.agent {
+            Agent::Panda(a) => Some(a),
+            Agent::Fingertip { .. } => None,
+        }
     }
 
     /// Angle and angular velocity of joint `j`.
@@ -294,34 +408,76 @@ impl Scene {
         *self.world.bodies[self.bodies[b]].position()
     }
 
-    pub fn effector_state(&self) -> (Vector, Vector) {
-        let b = &self.world.bodies[self.effector];
-        (b.translation(), b.linvel())
+    /// The world centre of mass of body `b`.
+    pub fn body_center_of_mass(&self, b: usize) -> Vector {
+        self.world.bodies[self.bodies[b]].center_of_mass()
     }
 
-    /// Advances one physics step with the effector's PD pulling towards `target`.
+    /// Position and velocity of the effector: the fingertip's centre, or the Panda's TCP.
+    pub fn effector_state(&self) -> (Vector, Vector) {
+        match &self.agent {
+            Agent::Fingertip { body, .. } => {
+                let b = &self.world.bodies[*body];
+                (b.translation(), b.linvel())
+            }
+            Agent::Panda(arm) => {
+                let tcp = arm.tcp_pose(&self.world).translation;
+                let b = &self.world.bodies[arm.bodies[7]];
+                (tcp, b.velocity_at_point(tcp))
+            }
+        }
+    }
+
+    /// Advances one physics step with the fingertip's PD pulling towards `target` (the Panda's
+    /// drives keep the targets last set with [`crate::panda::Arm::set_targets`]).
     pub fn step(&mut self, target: Vector) {
-        let p = self.effector_params;
-        let b = &mut self.world.bodies[self.effector];
-        let (pos, vel) = (b.translation(), b.linvel());
-        let force = ((target - pos) * p.kp - vel * p.kd) * p.mass;
-        b.reset_forces(false);
-        b.add_force(force.clamp_length_max(p.max_force), true);
+        if let Agent::Fingertip { body, params: p } = &self.agent {
+            let b = &mut self.world.bodies[*body];
+            let (pos, vel) = (b.translation(), b.linvel());
+            let force = ((target - pos) * p.kp - vel * p.kd) * p.mass;
+            b.reset_forces(false);
+            b.add_force(force.clamp_length_max(p.max_force), true);
+        }
         self.world.step();
     }
 
-    /// Distance from the effector's surface to the nearest collider of body `b` (0 in contact).
+    /// Distance from the agent's surface to the nearest collider of body `b` (0 in contact):
+    /// the fingertip ball's surface, or the nearer of the Panda's two fingers (exact distance
+    /// between their collision boxes and the body's convex parts, where ManiSkill2 takes the
+    /// nearest pair among 256 points sampled on each).
     pub fn effector_distance_to_body(&self, b: usize) -> f32 {
-        let (pos, _) = self.effector_state();
         let body = &self.world.bodies[self.bodies[b]];
-        let d = body
-            .colliders()
-            .iter()
-            .map(|&c| {
-                let col = &self.world.colliders[c];
-                col.shape().distance_to_point(col.position(), pos, true)
-            })
-            .fold(f32::INFINITY, f32::min);
-        (d - self.effector_params.radius).max(0.0)
+        match &self.agent {
+            Agent::Fingertip { params, .. } => {
+                let (pos, _) = self.effector_state();
+                let d = body
+                    .colliders()
+                    .iter()
+                    .map(|&c| {
+                        let col = &self.world.colliders[c];
+                        col.shape().distance_to_point(col.position(), pos, true)
+                    })
+                    .fold(f32::INFINITY, f32::min);
+                (d - params.radius).max(0.0)
+            }
+            Agent::Panda(arm) => {
+                let mut best = f32::INFINITY;
+                for &fc in arm.finger_colliders.iter().flatten() {
+                    let f = &self.world.colliders[fc];
+                    for &c in body.colliders() {
+                        let col = &self.world.colliders[c];
+                        if let Ok(d) = rapier3d::parry::query::distance(
+                            f.position(),
+                            f.shape(),
+                            col.position(),
+                            col.shape(),
+                        ) {
+                            best = best.min(d.distance);
+                        }
+                    }
+                }
+                best.max(0.0)
+            }
+        }
     }
 }

@@ -1,10 +1,12 @@
-//! TurnFaucet: turn the target handle of a faucet past 90% of its range (after ManiSkill2's
-//! TurnFaucet-v0, with a floating end-effector instead of a Panda arm).
+//! TurnFaucet: turn the target handle of a faucet past 90% of its range, as ManiSkill2's
+//! TurnFaucet-v0 poses it (a Panda arm, its 40-float state observation, its episode and dense
+//! reward), or with a floating fingertip and privileged observations as a cheap variant.
 
 use super::generator::{self, FaucetInfo};
 use super::sim::{EffectorParams, ObjectPlan, Scene};
 use super::spec::ArticulatedObject;
 use crate::env::{check_action, Env, EnvError, Step, StepInfo};
+use crate::panda::{self, ArmColliders, Controller};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
@@ -134,21 +136,74 @@ pub enum RewardMode {
     Sparse,
 }
 
+/// What turns the faucet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum AgentKind {
+    /// ManiSkill2's Franka Panda, base at (−0.56, 0, 0).
+    #[default]
+    Panda,
+    /// A floating ball of 1 cm radius (no arm, no reach limits): the cheap, easy variant.
+    Fingertip,
+}
+
+impl AgentKind {
+    pub const ALL: [AgentKind; 2] = [AgentKind::Panda, AgentKind::Fingertip];
+    pub fn name(self) -> &'static str {
+        match self {
+            AgentKind::Panda => "panda",
+            AgentKind::Fingertip => "fingertip",
+        }
+    }
+}
+
+/// What the policy sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObsMode {
+    /// ManiSkill2's state observation: the agent's own state, the target joint's axis, the
+    /// target link's centre of mass at the start, the angle to go. No handle geometry.
+    #[default]
+    Maniskill,
+    /// Also the point the scripted expert pushes at and a point on the joint axis.
+    Privileged,
+}
+
+impl ObsMode {
+    pub const ALL: [ObsMode; 2] = [ObsMode::Maniskill, ObsMode::Privileged];
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsMode::Maniskill => "maniskill",
+            ObsMode::Privileged => "privileged",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TaskConfig {
+    pub agent: AgentKind,
+    pub obs: ObsMode,
+    pub controller: Controller,
     pub max_steps: usize,
     pub control_hz: f32,
-    /// Physics steps per control step.
+    /// Physics steps per control step (ManiSkill2: 25, i.e. 500 Hz).
     pub substeps: usize,
     pub reward: RewardMode,
-    /// Largest displacement of the effector's target per step, metres (pd_ee_delta_pos).
+    /// Fingertip only: largest displacement of the effector's target per step, metres.
     pub action_scale: f32,
     pub xy_noise: f32,
     pub yaw_noise: f32,
-    /// Effector start, and the half-width of its uniform noise.
+    /// Yaw of every object before the episode's noise: the generator's faucets face −y, and
+    /// the Panda stands at −x, so its task turns them by −π/2 to face it.
+    pub object_yaw: f32,
+    /// Fingertip only: effector start, and the half-width of its uniform noise.
     pub effector_start: [f32; 3],
     pub effector_noise: f32,
+    /// Panda only: standard deviation of the arm joints' noise around the rest pose, rad.
+    pub qpos_noise: f32,
+    /// Panda only: which links collide ("all" as ManiSkill2, or "wrist": links 5–7, hand, fingers).
+    pub arm_colliders: ArmCollidersConfig,
     /// Fraction of the joint range the target angle lies at.
     pub target_fraction: f32,
     /// End the episode when the handle reaches the target. Off by default, as ManiSkill2-Learn
@@ -159,20 +214,138 @@ pub struct TaskConfig {
     pub terminate_on_success: bool,
 }
 
+/// `[task] arm_colliders`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmCollidersConfig {
+    #[default]
+    All,
+    Wrist,
+}
+
 impl Default for TaskConfig {
     fn default() -> Self {
-        TaskConfig {
+        TaskConfig::for_agent(AgentKind::default())
+    }
+}
+
+impl TaskConfig {
+    /// Every default for one agent: ManiSkill2's TurnFaucet-v0 for the Panda; the floating
+    /// fingertip with privileged observations at 100 Hz physics otherwise.
+    pub fn for_agent(agent: AgentKind) -> TaskConfig {
+        let common = TaskConfig {
+            agent,
+            obs: ObsMode::Maniskill,
+            controller: Controller::PdEeDeltaPose,
             max_steps: 200,
             control_hz: 20.0,
-            substeps: 5,
+            substeps: 25,
             reward: RewardMode::Dense,
             action_scale: 0.1,
             xy_noise: 0.05,
             yaw_noise: std::f32::consts::PI / 12.0,
+            object_yaw: -std::f32::consts::FRAC_PI_2,
             effector_start: [0.0, -0.22, 0.24],
             effector_noise: 0.02,
+            qpos_noise: 0.02,
+            arm_colliders: ArmCollidersConfig::All,
             target_fraction: 0.9,
             terminate_on_success: false,
+        };
+        match agent {
+            AgentKind::Panda => common,
+            AgentKind::Fingertip => TaskConfig {
+                obs: ObsMode::Privileged,
+                controller: Controller::PdEeDeltaPos,
+                substeps: 5,
+                object_yaw: 0.0,
+                ..common
+            },
+        }
+    }
+
+    /// The agent, observation and controller fit together, and the numbers make sense.
+    pub fn validate(&self) -> Result<(), String> {
+        let valid: &[Controller] = match self.agent {
+            AgentKind::Panda => &[Controller::PdEeDeltaPose, Controller::PdJointDeltaPos],
+            AgentKind::Fingertip => &[Controller::PdEeDeltaPos],
+        };
+        if !valid.contains(&self.controller) {
+            let names: Vec<&str> = valid.iter().map(|c| c.name()).collect();
+            return Err(format!(
+                "controller '{}' does not drive agent '{}' (valid: {})",
+                self.controller.name(),
+                self.agent.name(),
+                names.join(", ")
+            ));
+        }
+        let finite = [
+            ("control_hz", self.control_hz),
+            ("action_scale", self.action_scale),
+            ("xy_noise", self.xy_noise),
+            ("yaw_noise", self.yaw_noise),
+            ("object_yaw", self.object_yaw),
+            ("effector_noise", self.effector_noise),
+            ("qpos_noise", self.qpos_noise),
+            ("target_fraction", self.target_fraction),
+        ];
+        if let Some((k, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!("{k} = {v} is not a finite number"));
+        }
+        if let Some((k, v)) = finite[1..].iter().find(|(k, v)| *k != "object_yaw" && *v < 0.0) {
+            return Err(format!("{k} = {v} must not be negative"));
+        }
+        if !(self.control_hz > 0.0) {
+            return Err(format!("control_hz = {} must be positive", self.control_hz));
+        }
+        if self.substeps == 0 || self.substeps > 1000 {
+            return Err(format!("substeps = {} must be between 1 and 1000", self.substeps));
+        }
+        if self.max_steps == 0 {
+            return Err("max_steps must be at least 1".into());
+        }
+        if self.effector_start.iter().any(|v| !v.is_finite()) {
+            return Err(format!("effector_start = {:?} is not finite", self.effector_start));
+        }
+        Ok(())
+    }
+
+    pub fn action_dim(&self) -> usize {
+        self.controller.action_dim()
+    }
+
+    /// Names of the observation's components, in order.
+    pub fn obs_names(&self) -> Vec<String> {
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let xyz = |p: &str| vec![format!("{p}_x"), format!("{p}_y"), format!("{p}_z")];
+        match (self.agent, self.obs) {
+            (AgentKind::Fingertip, ObsMode::Privileged) => s(&OBS_NAMES),
+            (AgentKind::Fingertip, ObsMode::Maniskill) => {
+                let mut n = xyz("ee_pos");
+                n.extend(xyz("ee_vel"));
+                n.push("target_angle_diff".into());
+                n.extend(xyz("target_joint_axis"));
+                n.extend(xyz("target_link_pos"));
+                n.push("angle_dist".into());
+                n
+            }
+            (AgentKind::Panda, obs) => {
+                let mut n: Vec<String> = (1..=9).map(|i| format!("qpos_{i}")).collect();
+                n.extend((1..=9).map(|i| format!("qvel_{i}")));
+                for p in ["base_pose", "tcp_pose"] {
+                    n.extend(["x", "y", "z", "qw", "qx", "qy", "qz"].map(|c| format!("{p}_{c}")));
+                }
+                n.push("target_angle_diff".into());
+                n.extend(xyz("target_joint_axis"));
+                n.extend(xyz("target_link_pos"));
+                n.push("angle_dist".into());
+                if obs == ObsMode::Privileged {
+                    n.extend(xyz("handle_pos"));
+                    n.extend(xyz("tcp_to_handle"));
+                    n.extend(xyz("joint_anchor"));
+                }
+                n
+            }
         }
     }
 }
@@ -181,8 +354,12 @@ impl Default for TaskConfig {
 const WORKSPACE_LO: Vector = Vector::new(-0.4, -0.45, 0.0);
 const WORKSPACE_HI: Vector = Vector::new(0.4, 0.35, 0.5);
 
+/// ManiSkill2's Panda base position.
+pub const PANDA_BASE: [f32; 3] = [-0.56, 0.0, 0.0];
+
+/// Observation size of the fingertip with privileged observations (the pre-Panda task).
 pub const OBS_DIM: usize = 22;
-/// Names of the observation slots, in order.
+/// Names of the fingertip's privileged observation slots, in order.
 pub const OBS_NAMES: [&str; OBS_DIM] = [
     "ee_pos_x",
     "ee_pos_y",
@@ -218,6 +395,11 @@ struct Episode {
     last_angle_diff: f32,
     object_top: f32,
     succeeded: bool,
+    /// World axis of the target joint and the target link's centre of mass, at the start.
+    start_axis: Vector,
+    start_link_pos: Vector,
+    /// Control steps whose inverse kinematics failed (the arm held its joints).
+    ik_failures: usize,
 }
 
 /// The TurnFaucet environment over a suite.
@@ -228,6 +410,8 @@ pub struct TurnFaucet {
 }
 
 impl TurnFaucet {
+    /// An environment with `config` (check it first with [`TaskConfig::validate`]; an invalid
+    /// combination makes `reset` fail with the same message).
     pub fn new(suite: Arc<FaucetSuite>, config: TaskConfig) -> TurnFaucet {
         TurnFaucet { suite, config, episode: None }
     }
@@ -246,6 +430,17 @@ impl TurnFaucet {
         &self.suite
     }
 
+    /// Control steps of this episode whose inverse kinematics failed.
+    pub fn ik_failures(&self) -> usize {
+        self.episode.as_ref().map_or(0, |e| e.ik_failures)
+    }
+
+    /// The current angle of the target joint and its target (None before the first reset).
+    pub fn target_joint(&self) -> Option<(f32, f32)> {
+        let ep = self.episode.as_ref()?;
+        Some((ep.scene.joint_state(ep.handle.joint).0, ep.target_angle))
+    }
+
     /// Privileged view for the scripted expert: world grasp point, tangent of motion
     /// (direction the grasp point moves as the angle increases), axis, anchor.
     pub fn privileged(&self) -> Option<Privileged> {
@@ -262,6 +457,10 @@ impl TurnFaucet {
         };
         let (angle, _) = ep.scene.joint_state(ep.handle.joint);
         let (ee, ee_vel) = ep.scene.effector_state();
+        let (ee_radius, tcp_rotation) = match &ep.scene.agent {
+            super::sim::Agent::Fingertip { params, .. } => (params.radius, Rotation::IDENTITY),
+            super::sim::Agent::Panda(arm) => (PANDA_PUSHER_RADIUS, arm.tcp_pose(&ep.scene.world).rotation),
+        };
         Some(Privileged {
             grasp,
             axis,
@@ -273,7 +472,8 @@ impl TurnFaucet {
             target_angle: ep.target_angle,
             ee,
             ee_vel,
-            ee_radius: ep.scene.effector_params.radius,
+            ee_radius,
+            tcp_rotation,
             base_pose: ep.scene.base_pose,
             outward: if (grasp - anchor).dot(axis) >= 0.0 { axis } else { -axis },
             object_top: ep.object_top,
@@ -285,18 +485,55 @@ impl TurnFaucet {
         let p = self.privileged().expect("episode");
         let (angle, vel) = ep.scene.joint_state(ep.handle.joint);
         let diff = ep.target_angle - angle;
-        let progress = (angle - ep.lower) / (ep.target_angle - ep.lower);
-        let mut o = Vec::with_capacity(OBS_DIM);
-        o.extend(p.ee.to_array());
-        o.extend(p.ee_vel.to_array());
-        o.extend(p.grasp.to_array());
-        o.extend((p.grasp - p.ee).to_array());
-        o.extend(p.axis.to_array());
-        o.extend(p.anchor.to_array());
-        o.extend([angle, vel, diff, progress]);
+        let mut o = Vec::with_capacity(64);
+        match (self.config.agent, self.config.obs) {
+            (AgentKind::Fingertip, ObsMode::Privileged) => {
+                let progress = (angle - ep.lower) / (ep.target_angle - ep.lower);
+                o.extend(p.ee.to_array());
+                o.extend(p.ee_vel.to_array());
+                o.extend(p.grasp.to_array());
+                o.extend((p.grasp - p.ee).to_array());
+                o.extend(p.axis.to_array());
+                o.extend(p.anchor.to_array());
+                o.extend([angle, vel, diff, progress]);
+            }
+            (AgentKind::Fingertip, ObsMode::Maniskill) => {
+                o.extend(p.ee.to_array());
+                o.extend(p.ee_vel.to_array());
+                o.push(ep.target_angle - ep.lower);
+                o.extend(ep.start_axis.to_array());
+                o.extend(ep.start_link_pos.to_array());
+                o.push(diff);
+            }
+            (AgentKind::Panda, obs) => {
+                let arm = ep.scene.arm().expect("a Panda scene");
+                let world = &ep.scene.world;
+                o.extend(arm.qpos(world));
+                o.extend(arm.qvel(world));
+                for pose in [arm.base_pose(world), arm.tcp_pose(world)] {
+                    let q = pose.rotation;
+                    o.extend(pose.translation.to_array());
+                    // SAPIEN's quaternion order: w, x, y, z.
+                    o.extend([q.w, q.x, q.y, q.z]);
+                }
+                o.push(ep.target_angle - ep.lower);
+                o.extend(ep.start_axis.to_array());
+                o.extend(ep.start_link_pos.to_array());
+                o.push(diff);
+                if obs == ObsMode::Privileged {
+                    o.extend(p.grasp.to_array());
+                    o.extend((p.grasp - p.ee).to_array());
+                    o.extend(p.anchor.to_array());
+                }
+            }
+        }
         o
     }
 }
+
+/// Half-width of the Panda's closed finger pads, what the expert pushes with (the pads are
+/// 17.5 mm × 2 × 15.2 mm boxes around the TCP).
+pub const PANDA_PUSHER_RADIUS: f32 = 0.012;
 
 /// Ground truth for scripted controllers.
 #[derive(Debug, Clone, Copy)]
@@ -309,9 +546,12 @@ pub struct Privileged {
     pub lever_arm: f32,
     pub angle: f32,
     pub target_angle: f32,
+    /// The fingertip's centre or the Panda's TCP, and its velocity.
     pub ee: Vector,
     pub ee_vel: Vector,
     pub ee_radius: f32,
+    /// The TCP's orientation (identity for the fingertip).
+    pub tcp_rotation: Rotation,
     pub base_pose: Pose,
     /// Unit direction along the axis from the mount towards the handle (away from the body).
     pub outward: Vector,
@@ -321,16 +561,17 @@ pub struct Privileged {
 
 impl Env for TurnFaucet {
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.config.obs_names().len()
     }
     fn action_dim(&self) -> usize {
-        3
+        self.config.action_dim()
     }
     fn num_variations(&self) -> usize {
         self.suite.len()
     }
 
     fn reset(&mut self, seed: u64, variation: usize) -> Result<Vec<f32>, EnvError> {
+        self.config.validate().map_err(|e| EnvError::Invalid(format!("[task] {e}")))?;
         let var = self
             .suite
             .variations
@@ -338,14 +579,39 @@ impl Env for TurnFaucet {
             .ok_or(EnvError::UnknownVariation { variation, count: self.suite.len() })?;
         let c = &self.config;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut noise = |h: f32| if h > 0.0 { rng.random_range(-h..h) } else { 0.0 };
-        let (x, y, yaw) = (noise(c.xy_noise), noise(c.xy_noise), noise(c.yaw_noise));
-        let ee = Vector::from(c.effector_start)
-            + Vector::new(noise(c.effector_noise), noise(c.effector_noise), noise(c.effector_noise));
-        let handle = var.handles[rng.random_range(0..var.handles.len())];
-        let base = Pose::from_parts(Vector::new(x, y, 0.0), Rotation::from_rotation_z(yaw));
         let dt = 1.0 / c.control_hz / c.substeps as f32;
-        let scene = Scene::new(var.plan.clone(), base, ee, EffectorParams::default(), dt);
+        let (scene, handle, base) = match c.agent {
+            AgentKind::Fingertip => {
+                let mut noise = |h: f32| if h > 0.0 { rng.random_range(-h..h) } else { 0.0 };
+                let (x, y, yaw) = (noise(c.xy_noise), noise(c.xy_noise), noise(c.yaw_noise));
+                let ee = Vector::from(c.effector_start)
+                    + Vector::new(noise(c.effector_noise), noise(c.effector_noise), noise(c.effector_noise));
+                let handle = var.handles[rng.random_range(0..var.handles.len())];
+                let base =
+                    Pose::from_parts(Vector::new(x, y, 0.0), Rotation::from_rotation_z(c.object_yaw + yaw));
+                (Scene::new(var.plan.clone(), base, ee, EffectorParams::default(), dt), handle, base)
+            }
+            AgentKind::Panda => {
+                // ManiSkill2's order: the robot's joint noise, then the object's pose, then the
+                // target switch.
+                let mut qpos = panda::REST_QPOS;
+                for q in qpos.iter_mut().take(panda::ARM_DOF) {
+                    let n: f64 = rng.sample(rand_distr::StandardNormal);
+                    *q += n * c.qpos_noise as f64;
+                }
+                let mut noise = |h: f32| if h > 0.0 { rng.random_range(-h..h) } else { 0.0 };
+                let (x, y, yaw) = (noise(c.xy_noise), noise(c.xy_noise), noise(c.yaw_noise));
+                let handle = var.handles[rng.random_range(0..var.handles.len())];
+                let base =
+                    Pose::from_parts(Vector::new(x, y, 0.0), Rotation::from_rotation_z(c.object_yaw + yaw));
+                let colliders = match c.arm_colliders {
+                    ArmCollidersConfig::All => ArmColliders::All,
+                    ArmCollidersConfig::Wrist => ArmColliders::Wrist,
+                };
+                let robot = Pose::from_translation(Vector::from(PANDA_BASE));
+                (Scene::with_panda(var.plan.clone(), base, robot, &qpos, colliders, dt), handle, base)
+            }
+        };
         let jp = &var.plan.joints[handle.joint];
         let target_angle = jp.lower + c.target_fraction * (jp.upper - jp.lower);
         let object_top = var
@@ -356,6 +622,8 @@ impl Env for TurnFaucet {
                 b.mesh.vertices.iter().map(move |&v| (base * b.rest_pose).transform_point(Vector::from(v)).z)
             })
             .fold(0.0f32, f32::max);
+        let start_axis = scene.joint_frame(handle.joint).rotation * Vector::X;
+        let start_link_pos = scene.body_center_of_mass(jp.child_body);
         self.episode = Some(Episode {
             object_top,
             scene,
@@ -366,12 +634,24 @@ impl Env for TurnFaucet {
             steps: 0,
             last_angle_diff: target_angle - jp.lower,
             succeeded: false,
+            start_axis,
+            start_link_pos,
+            ik_failures: 0,
         });
         Ok(self.observe())
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
-        check_action(action, 3)?;
+        let dim = self.config.action_dim();
+        let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
+        check_action(action, dim).map_err(|e| match e {
+            EnvError::ActionNotFinite { index, value } => EnvError::Invalid(format!(
+                "TurnFaucet ({}) step {}: action component {index} is {value}, not a finite number",
+                self.suite.variations[ep.variation].id,
+                ep.steps + 1
+            )),
+            other => other,
+        })?;
         let (scale, substeps, max_steps, mode, terminate) = (
             self.config.action_scale,
             self.config.substeps,
@@ -379,12 +659,26 @@ impl Env for TurnFaucet {
             self.config.reward,
             self.config.terminate_on_success,
         );
-        let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
-        let a = Vector::new(action[0], action[1], action[2]).clamp(Vector::splat(-1.0), Vector::splat(1.0));
-        let (ee, _) = ep.scene.effector_state();
-        let target = (ee + a * scale).clamp(WORKSPACE_LO, WORKSPACE_HI);
-        for _ in 0..substeps {
-            ep.scene.step(target);
+        match &ep.scene.agent {
+            super::sim::Agent::Fingertip { .. } => {
+                let a = Vector::new(action[0], action[1], action[2])
+                    .clamp(Vector::splat(-1.0), Vector::splat(1.0));
+                let (ee, _) = ep.scene.effector_state();
+                let target = (ee + a * scale).clamp(WORKSPACE_LO, WORKSPACE_HI);
+                for _ in 0..substeps {
+                    ep.scene.step(target);
+                }
+            }
+            super::sim::Agent::Panda(arm) => {
+                let arm = arm.clone();
+                let qpos = arm.qpos(&ep.scene.world);
+                let t = panda::controller::targets(self.config.controller, action, &qpos);
+                ep.ik_failures += usize::from(t.ik_failed);
+                arm.set_targets(&mut ep.scene.world, &t.qpos);
+                for _ in 0..substeps {
+                    ep.scene.world.step();
+                }
+            }
         }
         ep.steps += 1;
         let (angle, _) = ep.scene.joint_state(ep.handle.joint);
@@ -401,7 +695,9 @@ impl Env for TurnFaucet {
                 let reach = 1.0 - (5.0 * d).tanh();
                 let turn1 = 3.0 * (1.0 - (2.0 * angle_diff.max(0.0)).tanh());
                 let delta = angle_diff - ep.last_angle_diff;
-                let turn2 = 5.0 * -(2.0 * delta).tanh();
+                // ManiSkill2's sign: −tanh(2δ) while short of the target, +tanh(2δ) from it on.
+                let sign = if angle_diff > 0.0 { -1.0 } else { 1.0 };
+                let turn2 = 5.0 * sign * (2.0 * delta).tanh();
                 (reach + turn1 + turn2) / 10.0
             }
         };

@@ -38,12 +38,62 @@ impl SuiteArgs {
     }
 }
 
+/// The task's choices as flags (the same keys as a config's `[task]` table, which they override).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct TaskArgs {
+    /// What turns the faucet: panda (ManiSkill2's TurnFaucet-v0, the default) or fingertip.
+    #[arg(long, value_name = "AGENT", global = true)]
+    pub agent: Option<String>,
+    /// Observation: maniskill (ManiSkill2's state) or privileged (adds the expert's grasp point).
+    #[arg(long, value_name = "OBS", global = true)]
+    pub obs: Option<String>,
+    /// Controller: pd_ee_delta_pose or pd_joint_delta_pos (Panda), pd_ee_delta_pos (fingertip).
+    #[arg(long, value_name = "CONTROLLER", global = true)]
+    pub controller: Option<String>,
+}
+
+impl TaskArgs {
+    pub fn any(&self) -> bool {
+        self.agent.is_some() || self.obs.is_some() || self.controller.is_some()
+    }
+
+    /// The flags as a config table (`{task = {agent = .., ..}}`), only those given.
+    pub fn overlay(&self) -> toml::Table {
+        let mut task = toml::Table::new();
+        for (k, v) in [("agent", &self.agent), ("obs", &self.obs), ("controller", &self.controller)] {
+            if let Some(v) = v {
+                task.insert(k.into(), toml::Value::String(v.clone()));
+            }
+        }
+        let mut t = toml::Table::new();
+        if !task.is_empty() {
+            t.insert("task".into(), toml::Value::Table(task));
+        }
+        t
+    }
+
+    /// The task config the flags ask for, over `base`, validated.
+    pub fn over(&self, base: &TaskConfig) -> Result<TaskConfig> {
+        let mut table = toml::Table::new();
+        table.insert("task".into(), toml::Value::Table(toml::Table::try_from(base).expect("serialisable")));
+        crate::pipeline::config::merge_user(&mut table, self.overlay());
+        let task: TaskConfig =
+            table.remove("task").expect("present").try_into().map_err(|e: toml::de::Error| {
+                anyhow::anyhow!("--agent/--obs/--controller: {}", e.message())
+            })?;
+        task.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(task)
+    }
+}
+
 #[derive(Debug, clap::Args)]
 pub struct EnvArgs {
     #[command(subcommand)]
     pub command: EnvCommand,
     #[command(flatten)]
     pub suite: SuiteArgs,
+    #[command(flatten)]
+    pub task: TaskArgs,
 }
 
 #[derive(Debug, clap::Subcommand)]
@@ -56,6 +106,11 @@ pub enum EnvCommand {
     /// Everything recorded about one variation.
     Info {
         id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The task's spaces: observation names and size, action size and bounds, rates.
+    Spec {
         #[arg(long)]
         json: bool,
     },
@@ -120,12 +175,13 @@ fn find(suite: &FaucetSuite, id: &str) -> Result<usize> {
 /// Runs `episodes` seeded episodes of one variation.
 pub fn rollout(
     suite: Arc<FaucetSuite>,
+    task: &TaskConfig,
     variation: usize,
     policy: RolloutPolicy,
     episodes: u64,
     seed: u64,
 ) -> Result<RolloutReport> {
-    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite.clone(), task.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (mut successes, mut total_return, mut total_len) = (0u64, 0.0f64, 0u64);
     for e in 0..episodes {
@@ -134,7 +190,9 @@ pub fn rollout(
         loop {
             let action = match policy {
                 RolloutPolicy::Expert => expert.act(&env),
-                RolloutPolicy::Random => [0; 3].map(|_| rng.random_range(-1.0f32..1.0)),
+                RolloutPolicy::Random => {
+                    (0..env.action_dim()).map(|_| rng.random_range(-1.0f32..1.0)).collect()
+                }
             };
             let s = env.step(&action)?;
             total_return += f64::from(s.reward);
@@ -158,8 +216,13 @@ pub fn rollout(
 }
 
 pub fn run(args: &EnvArgs) -> Result<()> {
+    let task = args.task.over(&TaskConfig::default())?;
+    if let EnvCommand::Spec { json } = &args.command {
+        return print_spec(&task, *json);
+    }
     let suite = args.suite.load()?;
     match &args.command {
+        EnvCommand::Spec { .. } => unreachable!("answered before the suite is loaded"),
         EnvCommand::List { json } => {
             let rows: Vec<ListRow> = suite
                 .variations
@@ -251,7 +314,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
         EnvCommand::Rollout { id, policy, episodes, seed, json } if id == "all" => {
             let suite = Arc::new(suite);
             let reports: Vec<RolloutReport> = (0..suite.len())
-                .map(|v| rollout(suite.clone(), v, *policy, *episodes, *seed))
+                .map(|v| rollout(suite.clone(), &task, v, *policy, *episodes, *seed))
                 .collect::<Result<_>>()?;
             let mut families: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
             for (v, r) in suite.variations.iter().zip(&reports) {
@@ -288,7 +351,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
         }
         EnvCommand::Rollout { id, policy, episodes, seed, json } => {
             let v = find(&suite, id)?;
-            let report = rollout(Arc::new(suite), v, *policy, *episodes, *seed)?;
+            let report = rollout(Arc::new(suite), &task, v, *policy, *episodes, *seed)?;
             if *json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
@@ -303,6 +366,47 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 );
             }
         }
+    }
+    Ok(())
+}
+
+/// `gsl env spec`: what a policy for this task sees and does.
+fn print_spec(task: &TaskConfig, json: bool) -> Result<()> {
+    let obs = task.obs_names();
+    let actions = task.controller.action_names();
+    let value = serde_json::json!({
+        "agent": task.agent.name(),
+        "obs_mode": task.obs.name(),
+        "controller": task.controller.name(),
+        "obs_dim": obs.len(),
+        "obs_names": obs,
+        "action_dim": actions.len(),
+        "action_names": actions,
+        "action_low": -1.0,
+        "action_high": 1.0,
+        "control_hz": task.control_hz,
+        "physics_hz": task.control_hz * task.substeps as f32,
+        "substeps": task.substeps,
+        "max_episode_steps": task.max_steps,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        println!(
+            "agent {}  obs {}  controller {}",
+            task.agent.name(),
+            task.obs.name(),
+            task.controller.name()
+        );
+        println!("observation: {} floats: {}", obs.len(), obs.join(" "));
+        println!("action: {} in [-1, 1]: {}", actions.len(), actions.join(" "));
+        println!(
+            "control {} Hz, physics {} Hz ({} substeps), {} steps per episode",
+            task.control_hz,
+            task.control_hz * task.substeps as f32,
+            task.substeps,
+            task.max_steps
+        );
     }
     Ok(())
 }

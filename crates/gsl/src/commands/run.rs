@@ -3,7 +3,7 @@
 use crate::pipeline::config::{ExecutorKind, Preset, RunConfig};
 use crate::pipeline::progress::Progress;
 use crate::pipeline::{Run, RunSummary};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -26,6 +26,8 @@ pub struct RunArgs {
     /// Where specialists run: this machine or a Slurm job array (overrides [executor] kind).
     #[arg(long, value_enum)]
     pub executor: Option<ExecutorKind>,
+    #[command(flatten)]
+    pub task: super::env::TaskArgs,
     /// Print the resolved config and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -40,14 +42,24 @@ pub struct RunArgs {
 impl RunArgs {
     /// The config these flags ask for, or None when they ask for none (resume as saved).
     pub fn requested(&self) -> Result<Option<RunConfig>> {
-        if self.preset.is_none() && self.config.is_none() && self.seed.is_none() {
+        if self.preset.is_none() && self.config.is_none() && self.seed.is_none() && !self.task.any() {
             return Ok(None);
         }
         let base = RunConfig::preset(self.preset.unwrap_or(Preset::Quick));
-        let mut cfg = match &self.config {
-            Some(p) => RunConfig::load_over(base, p)?,
-            None => base,
+        // The file's keys, then the flags' over them, then both over the preset.
+        let mut user = match &self.config {
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("cannot read config {}", p.display()))?;
+                toml::from_str(&text).map_err(|e: toml::de::Error| {
+                    anyhow::anyhow!("{}: not valid TOML: {}", p.display(), e.message())
+                })?
+            }
+            None => toml::Table::new(),
         };
+        crate::pipeline::config::merge_toml(&mut user, self.task.overlay());
+        let what = self.config.as_ref().map_or("flags".to_string(), |p| p.display().to_string());
+        let mut cfg = RunConfig::table_over(base, user).with_context(|| what)?;
         if let Some(s) = self.seed {
             cfg.seed = s;
         }

@@ -3,7 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
-use crate::pipeline::config::merge_toml as merge;
+use crate::pipeline::config::{legacy_task_agent, merge_toml, merge_user};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
@@ -40,19 +40,38 @@ impl TrainConfig {
         c
     }
 
-    /// Reads a TOML file over the env's defaults; unknown keys are errors naming the key.
-    pub fn load(path: &Path, env: EnvName) -> Result<TrainConfig> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config {}", path.display()))?;
+    /// Reads a TOML file (if any) over the env's defaults, the task flags over both; unknown
+    /// keys are errors naming the key.
+    pub fn load(path: Option<&Path>, env: EnvName, task: &super::env::TaskArgs) -> Result<TrainConfig> {
+        let mut user = match path {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read config {}", path.display()))?;
+                toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?
+            }
+            None => toml::Table::new(),
+        };
+        merge_toml(&mut user, task.overlay());
+        let what = path.map_or("flags".to_string(), |p| p.display().to_string());
+        Self::from_table(user, env).with_context(|| what)
+    }
+
+    fn from_table(user: toml::Table, env: EnvName) -> Result<TrainConfig> {
         let mut base = toml::Table::try_from(TrainConfig::for_env(env)).expect("serialisable");
-        let user: toml::Table =
-            toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
-        merge(&mut base, user);
+        merge_user(&mut base, user);
         let cfg: TrainConfig = toml::Value::Table(base)
             .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
-        cfg.ppo.validate().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
+        cfg.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
+        cfg.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
         Ok(cfg)
+    }
+
+    /// A run directory's `config.toml` (one without `[task] agent` means the fingertip task).
+    pub fn parse_saved(text: &str) -> Result<TrainConfig> {
+        let mut user: toml::Table = toml::from_str(text)?;
+        legacy_task_agent(&mut user);
+        Self::from_table(user, EnvName::Faucet)
     }
 }
 
@@ -62,6 +81,8 @@ pub struct TrainArgs {
     pub env: EnvName,
     #[command(flatten)]
     pub suite: SuiteArgs,
+    #[command(flatten)]
+    pub task: super::env::TaskArgs,
     /// Comma-separated variation indices to train on (default: all).
     #[arg(long, value_delimiter = ',')]
     pub variations: Option<Vec<usize>>,
@@ -106,19 +127,16 @@ fn faucet_venv(
 }
 
 pub fn run_train(args: &TrainArgs) -> Result<()> {
-    let mut cfg = match &args.config {
-        Some(p) => TrainConfig::load(p, args.env)?,
-        None => TrainConfig::for_env(args.env),
-    };
+    let mut cfg = TrainConfig::load(args.config.as_deref(), args.env, &args.task)?;
     let total = args.steps.unwrap_or(if args.env == EnvName::Pendulum { 200_000 } else { 3_000_000 });
     let dir = &args.out;
     let config_path = dir.join("config.toml");
     if args.resume {
         let saved = std::fs::read_to_string(&config_path)
             .with_context(|| format!("--resume: no run in {}", dir.display()))?;
-        let saved: TrainConfig =
-            toml::from_str(&saved).with_context(|| format!("{}: unreadable", config_path.display()))?;
-        if args.config.is_some() && saved != cfg {
+        let saved = TrainConfig::parse_saved(&saved)
+            .with_context(|| format!("{}: unreadable", config_path.display()))?;
+        if (args.config.is_some() || args.task.any()) && saved != cfg {
             bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
         }
         cfg = saved;
@@ -238,10 +256,14 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
             args.checkpoint.display()
         );
     }
-    let cfg: TrainConfig = std::fs::read_to_string(args.checkpoint.join("config.toml"))
-        .ok()
-        .and_then(|t| toml::from_str(&t).ok())
-        .unwrap_or_default();
+    let config_path = args.checkpoint.join("config.toml");
+    let cfg = match std::fs::read_to_string(&config_path) {
+        Ok(t) => {
+            TrainConfig::parse_saved(&t).with_context(|| format!("{}: unreadable", config_path.display()))?
+        }
+        // A pipeline phase directory keeps no config of its own: its run's task.
+        Err(_) => TrainConfig::default(),
+    };
     let suite = Arc::new(args.suite.load()?);
     let probe = TurnFaucet::new(suite.clone(), cfg.task.clone());
     if (agent.obs_dim(), agent.act_dim()) != (probe.obs_dim(), probe.action_dim()) {

@@ -348,8 +348,21 @@ impl RunConfig {
     pub fn parse_over(base: RunConfig, text: &str) -> Result<RunConfig> {
         let user: toml::Table =
             toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
+        Self::table_over(base, user)
+    }
+
+    /// A run directory's `config.toml` (see [`legacy_task_agent`]).
+    pub fn parse_saved(text: &str) -> Result<RunConfig> {
+        let mut user: toml::Table =
+            toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
+        legacy_task_agent(&mut user);
+        Self::table_over(RunConfig::default(), user)
+    }
+
+    /// `base` with a parsed user table over it (see [`merge_user`]), validated.
+    pub fn table_over(base: RunConfig, user: toml::Table) -> Result<RunConfig> {
         let mut table = toml::Table::try_from(base).expect("serialisable");
-        merge_toml(&mut table, user);
+        merge_user(&mut table, user);
         let cfg: RunConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
@@ -386,6 +399,7 @@ impl RunConfig {
 
     pub fn validate(&self) -> Result<()> {
         self.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
+        self.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
         let checks = [
             (
                 self.suite.size > 0 || !self.suite.objects.as_os_str().is_empty(),
@@ -417,6 +431,30 @@ impl RunConfig {
             bail!("[experiment] seeds must be at least 1");
         }
         Ok(())
+    }
+}
+
+/// Puts a user's config over `base`: a `[task] agent` in `user` first resets `base`'s task to
+/// that agent's defaults (the fingertip and the Panda differ in controller, observation,
+/// substeps), then `user`'s keys go over, table by table.
+pub fn merge_user(base: &mut toml::Table, user: toml::Table) {
+    let agent = user.get("task").and_then(|t| t.get("agent")).and_then(|a| a.as_str());
+    let kind = agent.and_then(|a| gsl_env::faucet::task::AgentKind::ALL.into_iter().find(|k| k.name() == a));
+    if let Some(kind) = kind {
+        let defaults = toml::Table::try_from(TaskConfig::for_agent(kind)).expect("serialisable");
+        base.insert("task".into(), toml::Value::Table(defaults));
+    }
+    merge_toml(base, user);
+}
+
+/// A run directory's saved config: one whose `[task]` has no `agent` was written before the Panda
+/// task existed and means the fingertip task it was made with.
+pub fn legacy_task_agent(saved: &mut toml::Table) {
+    let task = saved.entry("task").or_insert_with(|| toml::Value::Table(Default::default()));
+    if let toml::Value::Table(t) = task {
+        if !t.contains_key("agent") {
+            t.insert("agent".into(), toml::Value::String("fingertip".into()));
+        }
     }
 }
 

@@ -197,7 +197,7 @@ impl Run {
         let cfg = if path.exists() {
             let text =
                 std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-            let saved = RunConfig::parse_over(RunConfig::default(), &text)
+            let saved = RunConfig::parse_saved(&text)
                 .with_context(|| format!("{}: not a gsl run config", path.display()))?;
             match requested {
                 Some(r) if !r.same_run(&saved) => bail!(
