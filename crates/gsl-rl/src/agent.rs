@@ -74,6 +74,18 @@ impl Agent {
         cache.output().iter().map(|a| a.clamp(-self.action_bound, self.action_bound)).collect()
     }
 
+    /// A sampled action (mean + σ·N(0, 1), clipped) for raw observations: what training does.
+    pub fn act_stochastic(&self, raw_obs: &[f32], rng: &mut impl Rng) -> Vec<f32> {
+        let mean = self.act_deterministic(raw_obs);
+        mean.iter()
+            .zip(self.log_std())
+            .map(|(m, s)| {
+                let z: f32 = rng.sample(rand_distr::StandardNormal);
+                (m + s.exp() * z).clamp(-self.action_bound, self.action_bound)
+            })
+            .collect()
+    }
+
     /// log N(a; μ, σ) summed over action dimensions.
     pub fn log_prob(&self, mean: &[f32], action: &[f32]) -> f32 {
         let ls = self.log_std();

@@ -157,11 +157,26 @@ pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {
     s.push('\n');
     if v.eval.is_some() || v.final_eval.is_some() {
         s.push_str("## Success rates (the paper's Table 1)\n\n| policy | variations | mean | median | max | min | upper quartile | lower quartile |\n|---|---|---|---|---|---|---|---|\n");
-        if let Some(e) = &v.eval {
-            s.push_str(&stats_row("generalist", &e.stats));
+        for (label, table) in [("generalist", &v.eval), ("fine-tuned (PPO+DAPG)", &v.final_eval)] {
+            let Some(e) = table else { continue };
+            let modes = [("deterministic", &e.stats_deterministic), ("stochastic", &e.stats_stochastic)];
+            if modes.iter().all(|(_, m)| m.is_some()) {
+                for (m, st) in modes {
+                    s.push_str(&stats_row(&format!("{label}, {m}"), st.as_ref().expect("checked")));
+                }
+            } else {
+                s.push_str(&stats_row(label, &e.stats));
+            }
         }
-        if let Some(e) = &v.final_eval {
-            s.push_str(&stats_row("fine-tuned (PPO+DAPG)", &e.stats));
+        if let Some(m) = v.eval.as_ref().and_then(|e| e.mode) {
+            let _ = write!(
+                s,
+                "\nDeterministic: the policy's mean action; stochastic: actions sampled from it, same episode seeds. The pipeline selects and reports on the {} mode (`[eval] mode`).\n",
+                match m {
+                    crate::training::EvalMode::Deterministic => "deterministic",
+                    crate::training::EvalMode::Stochastic => "stochastic",
+                }
+            );
         }
         s.push('\n');
     }

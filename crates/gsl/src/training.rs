@@ -152,12 +152,37 @@ pub struct VariationEval {
     pub variation: usize,
     pub id: String,
     pub episodes: u64,
+    /// Success and return in the mode the pipeline acts on (`[eval] mode`).
+    pub success_rate: f64,
+    pub mean_return: f64,
+    /// Both modes on the same episode seeds (absent in tables written before both were kept).
+    #[serde(default)]
+    pub deterministic: Option<ModeEval>,
+    #[serde(default)]
+    pub stochastic: Option<ModeEval>,
+}
+
+/// One evaluation mode's numbers for one variation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModeEval {
     pub success_rate: f64,
     pub mean_return: f64,
 }
 
-/// Success rate of the deterministic policy on each variation over `episodes` seeded episodes
-/// (episode e of variation v uses seed hash(seed, v, e)), variations in parallel.
+/// How a policy acts when evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum EvalMode {
+    /// The Gaussian's mean (ManiSkill2-Learn's evaluation, and so the paper's Table 1).
+    #[default]
+    Deterministic,
+    /// Actions sampled from the policy, as in training.
+    Stochastic,
+}
+
+/// Success rate of the policy on each variation over `episodes` seeded episodes in both modes
+/// (episode e of variation v uses env seed hash(seed, v, e) in both; sampled actions draw from a
+/// stream of the same seed), variations in parallel. `mode` picks the headline `success_rate`.
 pub fn evaluate(
     agent: &gsl_rl::Agent,
     suite: Arc<FaucetSuite>,
@@ -165,32 +190,49 @@ pub fn evaluate(
     variations: &[usize],
     episodes: u64,
     seed: u64,
+    mode: EvalMode,
 ) -> Result<Vec<VariationEval>> {
+    use rand::SeedableRng;
     variations
         .par_iter()
         .map(|&v| {
             let mut env = TurnFaucet::new(suite.clone(), task.clone());
-            let (mut ok, mut ret) = (0u64, 0.0f64);
-            for e in 0..episodes {
-                let mut obs = env.reset(seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e, v)?;
-                loop {
-                    let s = env.step(&agent.act_deterministic(&obs))?;
-                    ret += f64::from(s.reward);
-                    obs = s.obs;
-                    // An evaluation (or demo) episode ends at its first success.
-                    if s.info.success || s.terminated || s.truncated {
-                        ok += u64::from(s.info.success);
-                        break;
+            let mut run_mode = |m: EvalMode| -> Result<ModeEval> {
+                let (mut ok, mut ret) = (0u64, 0.0f64);
+                for e in 0..episodes {
+                    let episode_seed = seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e;
+                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(episode_seed);
+                    rng.set_stream(1);
+                    let mut obs = env.reset(episode_seed, v)?;
+                    loop {
+                        let action = match m {
+                            EvalMode::Deterministic => agent.act_deterministic(&obs),
+                            EvalMode::Stochastic => agent.act_stochastic(&obs, &mut rng),
+                        };
+                        let s = env.step(&action)?;
+                        ret += f64::from(s.reward);
+                        obs = s.obs;
+                        // An evaluation (or demo) episode ends at its first success.
+                        if s.info.success || s.terminated || s.truncated {
+                            ok += u64::from(s.info.success);
+                            break;
+                        }
                     }
                 }
-            }
-            let n = episodes.max(1) as f64;
+                let n = episodes.max(1) as f64;
+                Ok(ModeEval { success_rate: ok as f64 / n, mean_return: ret / n })
+            };
+            let det = run_mode(EvalMode::Deterministic)?;
+            let sto = run_mode(EvalMode::Stochastic)?;
+            let head = if mode == EvalMode::Deterministic { det } else { sto };
             Ok(VariationEval {
                 variation: v,
                 id: suite.variations[v].id.clone(),
                 episodes,
-                success_rate: ok as f64 / n,
-                mean_return: ret / n,
+                success_rate: head.success_rate,
+                mean_return: head.mean_return,
+                deterministic: Some(det),
+                stochastic: Some(sto),
             })
         })
         .collect()

@@ -30,9 +30,16 @@ enum Phase {
 #[derive(Debug, Clone, Default)]
 pub struct Expert {
     phase: Phase,
-    /// The Panda's TCP orientation for this episode (chosen at its first step).
-    grip: Option<Rotation>,
+    /// The Panda's TCP orientation at the handle angle it was chosen at (the first step); it
+    /// turns with the handle afterwards, so the pads never slide along it.
+    grip: Option<(Rotation, f32)>,
 }
+
+/// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
+/// little for the handle's own half-thickness.
+const PANDA_CONTACT: f32 = 0.0088 + 0.004;
+/// How far ahead of the handle (arc length) the Panda's push aims, per control step.
+const PANDA_PUSH_ARC: f32 = 0.02;
 
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
 const BEHIND_GAP: f32 = 0.02;
@@ -49,20 +56,23 @@ impl Expert {
     /// action length.
     pub fn act(&mut self, env: &TurnFaucet) -> Vec<f32> {
         let p = env.privileged().expect("expert needs a running episode");
-        let target = self.target(&p);
+        let target = self.target(&p, env.config.agent == AgentKind::Panda);
         match env.config.agent {
             AgentKind::Fingertip => {
                 let a = (target - p.ee) / env.config.action_scale;
                 a.clamp(Vector::splat(-1.0), Vector::splat(1.0)).to_array().to_vec()
             }
             AgentKind::Panda => {
-                let grip = *self.grip.get_or_insert_with(|| grip_orientation(&p));
+                let (grip0, angle0) = *self.grip.get_or_insert_with(|| (grip_orientation(env, &p), p.angle));
+                let grip = Rotation::from_axis_angle(p.axis, p.angle - angle0) * grip0;
                 panda_action(env, &p, target, grip)
             }
         }
     }
 
-    fn target(&mut self, p: &Privileged) -> Vector {
+    fn target(&mut self, p: &Privileged, panda: bool) -> Vector {
+        // The arm tracks less tightly than the fingertip, and its pads are wider: arrive closer.
+        let tol = if panda { 0.006 } else { 0.015 };
         let behind = p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP);
         // Come in along the handle's own axis, from far enough out to clear what sticks out of
         // the body beside it (a spout under a wall-mounted handle, say).
@@ -75,9 +85,9 @@ impl Expert {
             match self.phase {
                 Phase::Rise if p.ee.z >= safe_z - 0.01 => self.phase = Phase::Over,
                 Phase::Rise => return Vector::new(p.ee.x, p.ee.y, safe_z + 0.01),
-                Phase::Over if near(over, 0.015) => self.phase = Phase::Approach,
+                Phase::Over if near(over, tol) => self.phase = Phase::Approach,
                 Phase::Over => return over,
-                Phase::Approach if near(approach, 0.015) => self.phase = Phase::Behind,
+                Phase::Approach if near(approach, tol) => self.phase = Phase::Behind,
                 Phase::Approach => return approach,
                 Phase::Behind if near(behind, 0.008) => self.phase = Phase::Push,
                 Phase::Behind => return behind,
@@ -89,6 +99,14 @@ impl Expert {
                     if along > 0.0 || off > 0.04 {
                         self.phase = Phase::Rise;
                         continue;
+                    }
+                    if panda {
+                        // Aim a little ahead of the pads' contact on the handle's own circle:
+                        // the TCP goes round the axis with it, at its height and radius.
+                        let contact = p.grasp - p.tangent * PANDA_CONTACT;
+                        let turn = (PANDA_PUSH_ARC / p.lever_arm.max(0.01)).min(0.5);
+                        let arm = contact - p.anchor;
+                        return p.anchor + Rotation::from_axis_angle(p.axis, turn) * arm;
                     }
                     // Push along the direction of motion, and pull hard back onto the grasp
                     // point's radius and height so the fingertip neither rides over the handle
@@ -103,8 +121,10 @@ impl Expert {
 }
 
 /// Fingers pointing along the handle's axis into it (−outward), the fingers' opening direction
-/// along the handle's radius at the start, so the closed pads meet the handle broadside.
-fn grip_orientation(p: &Privileged) -> Rotation {
+/// along the handle's radius, so the closed pads' narrow side meets the handle. The pads look
+/// the same turned half a turn about the fingers: of the two, the one whose wrist can follow
+/// the handle to its target angle (by inverse kinematics) and keeps farther from joint limits.
+fn grip_orientation(env: &TurnFaucet, p: &Privileged) -> Rotation {
     let z = -p.outward;
     let mut y = p.radial - z * p.radial.dot(z);
     if y.length() < 1e-3 {
@@ -112,7 +132,36 @@ fn grip_orientation(p: &Privileged) -> Rotation {
     }
     let y = y.normalize();
     let x = y.cross(z);
-    Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z))
+    let a = Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z));
+    let b = a * Rotation::from_rotation_z(std::f32::consts::PI);
+    let Some(arm) = env.scene().and_then(|s| s.arm().map(|arm| arm.qpos(&s.world))) else { return a };
+    let q: Vec<f64> = arm[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+    let m = PandaModel::get();
+    let limits = m.arm_limits();
+    let base = Vector::from(super::task::PANDA_BASE);
+    let turn = Rotation::from_axis_angle(p.axis, p.target_angle - p.angle);
+    let end_point = p.anchor + turn * (p.grasp - p.tangent * PANDA_CONTACT - p.anchor);
+    let margin = |g: Rotation| -> f64 {
+        let pose = |at: Vector, r: Rotation| {
+            Isometry3::from_parts(nalgebra::Translation3::from(to_na(at - base)), rot_na(r))
+        };
+        let start = m.inverse_kinematics(&pose(p.grasp - p.tangent * PANDA_CONTACT, g), &q);
+        let end = start.and_then(|s| m.inverse_kinematics(&pose(end_point, turn * g), &s));
+        match (start, end) {
+            (Some(s), Some(e)) => (0..panda::ARM_DOF)
+                .flat_map(|i| {
+                    [s[i] - limits[i].0, limits[i].1 - s[i], e[i] - limits[i].0, limits[i].1 - e[i]]
+                })
+                .fold(f64::INFINITY, f64::min),
+            (Some(_), None) => -1.0,
+            _ => -2.0,
+        }
+    };
+    if margin(b) > margin(a) {
+        b
+    } else {
+        a
+    }
 }
 
 fn to_na(v: Vector) -> Vector3<f64> {
@@ -156,10 +205,52 @@ fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation
             let dp = inv * to_na(target - p.ee) / panda::controller::POS_BOUND;
             let dr = (inv * goal_rot).scaled_axis() / panda::controller::ROT_BOUND;
             let dr = if dr.norm() > 1.0 { dr / dr.norm() } else { dr };
-            let mut a: Vec<f32> = dp.iter().map(|v| v.clamp(-1.0, 1.0) as f32).collect();
-            a.extend(dr.iter().map(|&v| v as f32));
-            a.push(-1.0);
-            a
+            let full: Vec<f32> = dp
+                .iter()
+                .map(|v| v.clamp(-1.0, 1.0) as f32)
+                .chain(dr.iter().map(|&v| v as f32))
+                .chain([-1.0])
+                .collect();
+            // The controller holds still when its inverse kinematics fails: plan around that
+            // (the expert may look ahead), with smaller steps, then without the turn.
+            let scene = env.scene().expect("running episode");
+            let arm = scene.arm().expect("a Panda scene");
+            let qpos = arm.qpos(&scene.world);
+            let q: Vec<f64> = qpos[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+            let m = PandaModel::get();
+            let tcp = m.tcp_pose(&q);
+            let feasible =
+                |a: &[f32]| m.inverse_kinematics(&panda::controller::ee_delta_target(&tcp, a), &q).is_some();
+            let scaled = |k: f32, turn: bool| -> Vec<f32> {
+                full.iter()
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        if i < 3 {
+                            v * k
+                        } else if i < 6 {
+                            if turn {
+                                v * k
+                            } else {
+                                0.0
+                            }
+                        } else {
+                            v
+                        }
+                    })
+                    .collect()
+            };
+            for candidate in [
+                scaled(1.0, true),
+                scaled(0.5, true),
+                scaled(1.0, false),
+                scaled(0.25, true),
+                scaled(0.5, false),
+            ] {
+                if feasible(&candidate) {
+                    return candidate;
+                }
+            }
+            full
         }
     }
 }

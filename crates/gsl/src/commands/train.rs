@@ -244,6 +244,9 @@ pub struct EvalArgs {
     pub episodes: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The mode of the `success` column (both are always run and printed).
+    #[arg(long, value_enum, default_value = "deterministic")]
+    pub mode: crate::training::EvalMode,
     #[arg(long)]
     pub json: bool,
 }
@@ -277,16 +280,35 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         );
     }
     let variations = select(&suite, &args.variations)?;
-    let table = evaluate(&agent, suite, &cfg.task, &variations, args.episodes, args.seed)?;
+    let table = evaluate(&agent, suite, &cfg.task, &variations, args.episodes, args.seed, args.mode)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&table)?);
     } else {
-        println!("{:<14} {:>9} {:>10}", "id", "success", "return");
+        println!(
+            "{:<14} {:>9} {:>10} {:>14} {:>11}",
+            "id", "success", "return", "deterministic", "stochastic"
+        );
+        let pct = |m: Option<crate::training::ModeEval>| {
+            m.map_or("-".into(), |m| format!("{:.1}%", 100.0 * m.success_rate))
+        };
         for r in &table {
-            println!("{:<14} {:>8.1}% {:>10.3}", r.id, 100.0 * r.success_rate, r.mean_return);
+            println!(
+                "{:<14} {:>8.1}% {:>10.3} {:>14} {:>11}",
+                r.id,
+                100.0 * r.success_rate,
+                r.mean_return,
+                pct(r.deterministic),
+                pct(r.stochastic)
+            );
         }
-        let mean = table.iter().map(|r| r.success_rate).sum::<f64>() / table.len() as f64;
-        println!("mean success {:.1}% over {} variations", 100.0 * mean, table.len());
+        let n = table.len() as f64;
+        let mean = |f: fn(&crate::training::VariationEval) -> f64| table.iter().map(f).sum::<f64>() / n;
+        println!(
+            "mean success over {} variations: deterministic {:.1}%, stochastic {:.1}%",
+            table.len(),
+            100.0 * mean(|r| r.deterministic.map_or(0.0, |m| m.success_rate)),
+            100.0 * mean(|r| r.stochastic.map_or(0.0, |m| m.success_rate))
+        );
     }
     Ok(())
 }

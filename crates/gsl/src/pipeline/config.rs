@@ -88,13 +88,17 @@ impl Default for GeneralistConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
-    /// Deterministic episodes per variation.
+    /// Episodes per variation, run in each mode.
     pub episodes: u64,
+    /// The mode whose success the pipeline acts on (selection, headline numbers); tables keep
+    /// both. Deterministic by default: ManiSkill2-Learn, which the paper ran, evaluates the
+    /// Gaussian policy's mean.
+    pub mode: crate::training::EvalMode,
 }
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { episodes: 100 }
+        EvalConfig { episodes: 100, mode: crate::training::EvalMode::Deterministic }
     }
 }
 

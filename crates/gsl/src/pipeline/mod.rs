@@ -89,13 +89,31 @@ impl SuccessStats {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvalTable {
     pub rows: Vec<VariationEval>,
+    /// Statistics of the acting mode (`mode`).
     pub stats: SuccessStats,
+    #[serde(default)]
+    pub mode: Option<crate::training::EvalMode>,
+    /// Table 1 in each mode (absent in tables written before both were kept).
+    #[serde(default)]
+    pub stats_deterministic: Option<SuccessStats>,
+    #[serde(default)]
+    pub stats_stochastic: Option<SuccessStats>,
 }
 
 impl EvalTable {
-    pub fn new(rows: Vec<VariationEval>) -> EvalTable {
+    pub fn new(rows: Vec<VariationEval>, mode: crate::training::EvalMode) -> EvalTable {
         let rates: Vec<f64> = rows.iter().map(|r| r.success_rate).collect();
-        EvalTable { stats: SuccessStats::of(&rates), rows }
+        let of = |f: fn(&VariationEval) -> Option<crate::training::ModeEval>| {
+            let r: Option<Vec<f64>> = rows.iter().map(|r| f(r).map(|m| m.success_rate)).collect();
+            r.map(|r| SuccessStats::of(&r))
+        };
+        EvalTable {
+            stats: SuccessStats::of(&rates),
+            mode: Some(mode),
+            stats_deterministic: of(|r| r.deterministic),
+            stats_stochastic: of(|r| r.stochastic),
+            rows,
+        }
     }
     pub fn rate(&self, variation: usize) -> Option<f64> {
         self.rows.iter().find(|r| r.variation == variation).map(|r| r.success_rate)
@@ -350,7 +368,8 @@ impl Run {
         stream_seed(self.cfg.seed, "eval")
     }
 
-    fn eval_phase(&self, name: &str, policy: &str, episodes: u64) -> Result<EvalTable> {
+    fn eval_phase(&self, name: &str, policy: &str, cfg: &config::EvalConfig) -> Result<EvalTable> {
+        let (episodes, mode) = (cfg.episodes, cfg.mode);
         let path = self.phase_dir(name).join(TABLE_FILE);
         if self.is_done(name) {
             return read_json(&path);
@@ -364,25 +383,30 @@ impl Run {
             &self.all_variations(),
             episodes,
             self.eval_seed(),
+            mode,
         )?;
-        let table = EvalTable::new(rows);
+        let table = EvalTable::new(rows, mode);
         std::fs::create_dir_all(self.phase_dir(name))?;
         write_json(&path, &table)?;
         write_atomic(&self.phase_dir(name).join("table.csv"), table_csv(&table, &self.suite).as_bytes())?;
         self.mark_done(name)?;
-        let s = &table.stats;
-        self.progress.say(&format!(
-            "{name}: mean {:.1}%  median {:.1}%  min {:.1}%  max {:.1}%",
-            100.0 * s.mean,
-            100.0 * s.median,
-            100.0 * s.min,
-            100.0 * s.max
-        ));
+        for (m, s) in [("deterministic", &table.stats_deterministic), ("stochastic", &table.stats_stochastic)]
+        {
+            if let Some(s) = s {
+                self.progress.say(&format!(
+                    "{name} ({m}): mean {:.1}%  median {:.1}%  min {:.1}%  max {:.1}%",
+                    100.0 * s.mean,
+                    100.0 * s.median,
+                    100.0 * s.min,
+                    100.0 * s.max
+                ));
+            }
+        }
         Ok(table)
     }
 
     pub fn eval(&self) -> Result<EvalTable> {
-        self.eval_phase("eval", "generalist", self.cfg.eval.episodes)
+        self.eval_phase("eval", "generalist", &self.cfg.eval)
     }
 
     /// The variations a specialist is trained for.
@@ -548,6 +572,7 @@ impl Run {
             &group,
             self.cfg.eval.episodes,
             self.eval_seed(),
+            self.cfg.eval.mode,
         )?;
         let mean_success = eval.iter().map(|r| r.success_rate).sum::<f64>() / eval.len().max(1) as f64;
         let record = SpecialistRecord { index, variations: group, steps, eval, mean_success };
@@ -588,7 +613,12 @@ impl Run {
                 })
             })
             .collect::<Result<_, _>>()?;
-        let mut all = DemoSet { obs_dim: gsl_env::faucet::task::OBS_DIM, act_dim: 3, ..Default::default() };
+        let probe = TurnFaucet::new(self.suite.clone(), self.cfg.task.clone());
+        let mut all = DemoSet {
+            obs_dim: gsl_env::Env::obs_dim(&probe),
+            act_dim: gsl_env::Env::action_dim(&probe),
+            ..Default::default()
+        };
         let mut records = Vec::new();
         for (v, s) in sets.iter().enumerate() {
             all.extend(s);
@@ -621,7 +651,7 @@ impl Run {
     }
 
     pub fn final_eval(&self) -> Result<EvalTable> {
-        self.eval_phase("final-eval", "finetune", self.cfg.final_eval.episodes)
+        self.eval_phase("final-eval", "finetune", &self.cfg.final_eval)
     }
 }
 
@@ -642,12 +672,22 @@ fn features_from_file(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>> {
 }
 
 fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> String {
-    let mut s = String::from("variation,id,family,episodes,success_rate,mean_return\n");
+    let mut s = String::from(
+        "variation,id,family,episodes,success_rate,mean_return,success_deterministic,success_stochastic\n",
+    );
+    let opt = |m: Option<crate::training::ModeEval>| m.map_or(String::new(), |m| m.success_rate.to_string());
     for r in &t.rows {
         let family = suite.variations[r.variation].info.as_ref().map_or("", |i| i.family.name());
         s.push_str(&format!(
-            "{},{},{},{},{},{}\n",
-            r.variation, r.id, family, r.episodes, r.success_rate, r.mean_return
+            "{},{},{},{},{},{},{},{}\n",
+            r.variation,
+            r.id,
+            family,
+            r.episodes,
+            r.success_rate,
+            r.mean_return,
+            opt(r.deterministic),
+            opt(r.stochastic)
         ));
     }
     s

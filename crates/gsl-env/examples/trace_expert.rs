@@ -1,0 +1,59 @@
+//! Prints the scripted expert's episode step by step: phase, effector, target angle, IK.
+//! `cargo run --release -p gsl-env --example trace_expert -- <faucet index> [seed] [agent]`
+
+use gsl_env::faucet::expert::Expert;
+use gsl_env::faucet::task::AgentKind;
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::Env;
+use std::sync::Arc;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let index: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let agent = if args.get(3).map(String::as_str) == Some("fingertip") {
+        AgentKind::Fingertip
+    } else {
+        AgentKind::Panda
+    };
+    let suite = Arc::new(FaucetSuite::builtin(60, 0).expect("built-in suite"));
+    let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(agent));
+    env.reset(seed, index).expect("reset");
+    let mut expert = Expert::default();
+    for t in 0..200 {
+        let a = expert.act(&env);
+        let p = env.privileged().expect("episode");
+        let s = env.step(&a).expect("step");
+        let (angle, target) = env.target_joint().expect("episode");
+        println!(
+            "{t:>3} {:<40} ee [{:+.3} {:+.3} {:+.3}] grasp [{:+.3} {:+.3} {:+.3}] angle {:+.3}/{:+.3} r {:+.3} ik_fail {}",
+            format!("{expert:?}"),
+            p.ee.x, p.ee.y, p.ee.z, p.grasp.x, p.grasp.y, p.grasp.z, angle, target, s.reward, env.ik_failures()
+        );
+        if std::env::var("CONTACTS").is_ok() {
+            let scene = env.scene().expect("episode");
+            let name = |c: rapier3d::prelude::ColliderHandle| {
+                let parent = scene.world.colliders[c].parent().expect("attached");
+                if let Some(i) = scene.bodies.iter().position(|&b| b == parent) {
+                    return format!("object{i}");
+                }
+                if let Some(arm) = scene.arm() {
+                    if let Some(i) = arm.bodies.iter().position(|&b| b == parent) {
+                        return format!("arm{i}");
+                    }
+                }
+                "other".to_string()
+            };
+            for pair in scene.world.narrow_phase.contact_pairs() {
+                if pair.has_any_active_contact() {
+                    print!("    contact {} - {}", name(pair.collider1), name(pair.collider2));
+                }
+            }
+            println!();
+        }
+        if s.info.success {
+            println!("success at step {t}");
+            break;
+        }
+    }
+}
