@@ -26,8 +26,8 @@ fn main() {
         let s = env.step(&a).expect("step");
         let (angle, target) = env.target_joint().expect("episode");
         println!(
-            "{t:>3} {:<40} ee [{:+.3} {:+.3} {:+.3}] grasp [{:+.3} {:+.3} {:+.3}] angle {:+.3}/{:+.3} r {:+.3} ik_fail {}",
-            format!("{expert:?}"),
+            "{t:>3} {:<12} a {a:.2?} ee [{:+.3} {:+.3} {:+.3}] grasp [{:+.3} {:+.3} {:+.3}] angle {:+.3}/{:+.3} r {:+.3} ik_fail {}",
+            format!("{expert:?}").chars().skip(17).take(12).collect::<String>(),
             p.ee.x, p.ee.y, p.ee.z, p.grasp.x, p.grasp.y, p.grasp.z, angle, target, s.reward, env.ik_failures()
         );
         if std::env::var("CONTACTS").is_ok() {

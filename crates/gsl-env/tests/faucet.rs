@@ -1,6 +1,7 @@
 use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::generator::{generate, suite_families, Family};
 use gsl_env::faucet::sim::{EffectorParams, ObjectPlan, Scene};
+use gsl_env::faucet::task::AgentKind;
 use gsl_env::faucet::urdf::{self, LoadError};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::{Env, EnvError};
@@ -89,7 +90,7 @@ fn run_expert(env: &mut TurnFaucet, variation: usize, episodes: u64) -> usize {
 #[test]
 fn expert_solves_one_faucet_of_each_family() {
     let suite = suite();
-    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));
     for fam in Family::ALL {
         let v = suite.variations.iter().position(|v| v.info.as_ref().unwrap().family == fam).unwrap();
         let ok = run_expert(&mut env, v, 10);
@@ -102,7 +103,7 @@ fn expert_solves_one_faucet_of_each_family() {
 #[ignore]
 fn expert_solves_every_faucet_at_least_90_percent() {
     let suite = suite();
-    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));
     for v in 0..suite.len() {
         let ok = run_expert(&mut env, v, 50);
         assert!(ok >= 45, "{}: expert {ok}/50", suite.variations[v].id);
@@ -111,7 +112,7 @@ fn expert_solves_every_faucet_at_least_90_percent() {
 
 #[test]
 fn random_policy_rarely_succeeds_and_rewards_are_bounded() {
-    let mut env = TurnFaucet::new(suite(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite(), TaskConfig::for_agent(AgentKind::Fingertip));
     let mut rng = 12345u64;
     let mut successes = 0;
     for v in [0, 10, 20, 30, 40] {
@@ -138,7 +139,7 @@ fn random_policy_rarely_succeeds_and_rewards_are_bounded() {
 #[test]
 fn a_seeded_episode_is_bit_identical() {
     let run = || {
-        let mut env = TurnFaucet::new(suite(), TaskConfig::default());
+        let mut env = TurnFaucet::new(suite(), TaskConfig::for_agent(AgentKind::Fingertip));
         let mut obs = env.reset(42, 13).unwrap();
         let mut expert = Expert::default();
         let mut trace = Vec::new();
@@ -157,7 +158,7 @@ fn a_seeded_episode_is_bit_identical() {
 fn joint_limits_hold_under_pushing() {
     // The expert keeps pushing towards a target beyond the upper limit for a whole episode.
     let suite = suite();
-    let cfg = TaskConfig { target_fraction: 1.5, ..TaskConfig::default() };
+    let cfg = TaskConfig { target_fraction: 1.5, ..TaskConfig::for_agent(AgentKind::Fingertip) };
     let mut env = TurnFaucet::new(suite.clone(), cfg);
     for v in [3, 7, 13, 32, 49] {
         env.reset(v as u64, v).unwrap();
@@ -207,15 +208,14 @@ fn joint_limits_hold_under_pushing() {
 
 #[test]
 fn bad_actions_and_variations_are_errors() {
-    let mut env = TurnFaucet::new(suite(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite(), TaskConfig::for_agent(AgentKind::Fingertip));
     assert_eq!(env.step(&[0.0; 3]).unwrap_err(), EnvError::NotReset);
     assert_eq!(env.reset(0, 60).unwrap_err(), EnvError::UnknownVariation { variation: 60, count: 60 });
     env.reset(0, 0).unwrap();
     assert_eq!(env.step(&[0.0; 2]).unwrap_err(), EnvError::ActionLength { got: 2, expected: 3 });
-    assert!(matches!(
-        env.step(&[0.0, f32::NAN, 0.0]).unwrap_err(),
-        EnvError::ActionNotFinite { index: 1, .. }
-    ));
+    // A non-finite action names the env (its variation) and the step.
+    let msg = env.step(&[0.0, f32::NAN, 0.0]).unwrap_err().to_string();
+    assert!(msg.contains("faucet-0000") && msg.contains("step 1") && msg.contains("component 1"), "{msg}");
 }
 
 fn write_object(dir: &Path, urdf: &str, obj: Option<&str>) -> std::path::PathBuf {
@@ -253,7 +253,7 @@ fn a_users_urdf_with_mesh_collision_loads_and_simulates() {
         gsl_env::faucet::Geometry::Mesh { .. }
     ));
     let suite = Arc::new(FaucetSuite::from_dir(dir.path()).unwrap());
-    let mut env = TurnFaucet::new(suite, TaskConfig::default());
+    let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Fingertip));
     env.reset(0, 0).unwrap();
     env.step(&[0.0, 0.0, 0.0]).unwrap();
 }

@@ -1,10 +1,11 @@
+use gsl_env::faucet::task::AgentKind;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::{EnvError, VecEnv};
 use std::sync::Arc;
 
 fn vec_env(b: usize, subset: Vec<usize>, seed: u64) -> VecEnv<TurnFaucet> {
     let suite = Arc::new(FaucetSuite::builtin(12, 3).unwrap());
-    let cfg = TaskConfig { max_steps: 20, ..TaskConfig::default() };
+    let cfg = TaskConfig { max_steps: 20, ..TaskConfig::for_agent(AgentKind::Fingertip) };
     let envs = (0..b).map(|_| TurnFaucet::new(suite.clone(), cfg.clone())).collect();
     VecEnv::new(envs, subset, seed).unwrap()
 }
@@ -72,7 +73,7 @@ fn serial_and_parallel_stepping_agree() {
 #[test]
 fn bad_subsets_and_action_lengths_are_errors() {
     let suite = Arc::new(FaucetSuite::builtin(3, 0).unwrap());
-    let env = || TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let env = || TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));
     assert!(matches!(VecEnv::new(vec![env()], vec![], 0), Err(EnvError::Invalid(_))));
     assert!(matches!(
         VecEnv::new(vec![env()], vec![3], 0),

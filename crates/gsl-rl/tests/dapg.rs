@@ -1,6 +1,7 @@
 //! DAPG adds the demonstration term to PPO's loss (it does not replace it), and with expert
 //! demonstrations it learns a faucet that plain PPO does not, at the same small budget.
 
+use gsl_env::faucet::task::AgentKind;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::{Env, VecEnv};
 use gsl_rl::dapg::{expert_demos, DapgConfig, DemoSet};
@@ -13,7 +14,7 @@ fn suite() -> Arc<FaucetSuite> {
 
 fn venv(suite: &Arc<FaucetSuite>, n: usize, variation: usize) -> VecEnv<TurnFaucet> {
     VecEnv::new(
-        (0..n).map(|_| TurnFaucet::new(suite.clone(), TaskConfig::default())).collect(),
+        (0..n).map(|_| TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip))).collect(),
         vec![variation],
         3,
     )
@@ -33,7 +34,9 @@ fn dapg_gradient_is_ppo_gradient_plus_weighted_demo_gradient() {
     let mut ppo = Ppo::new(cfg, 22, 3, 1.0, 0).unwrap();
     let mut v = venv(&suite, 2, 3);
     let ro = ppo.collect(&mut v).unwrap();
-    let demos = expert_demos(&mut TurnFaucet::new(suite, TaskConfig::default()), 3, 2, 0).unwrap();
+    let demos =
+        expert_demos(&mut TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Fingertip)), 3, 2, 0)
+            .unwrap();
     assert!(demos.len() > 10);
     let chunk: Vec<usize> = (0..100).collect();
     let rows: Vec<usize> = (0..100).map(|i| i % demos.len()).collect();
@@ -77,7 +80,7 @@ fn train(suite: &Arc<FaucetSuite>, variation: usize, demos: Option<&DemoSet>, st
         k += 1;
     }
     // Deterministic success on 10 fresh episodes.
-    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::default());
+    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));
     let mut ok = 0;
     for e in 0..10 {
         let mut obs = env.reset(50_000 + e, variation).unwrap();
@@ -97,8 +100,13 @@ fn train(suite: &Arc<FaucetSuite>, variation: usize, demos: Option<&DemoSet>, st
 fn dapg_with_expert_demos_beats_ppo_at_the_same_budget() {
     let suite = suite();
     let variation = 3;
-    let demos =
-        expert_demos(&mut TurnFaucet::new(suite.clone(), TaskConfig::default()), variation, 20, 1).unwrap();
+    let demos = expert_demos(
+        &mut TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip)),
+        variation,
+        20,
+        1,
+    )
+    .unwrap();
     let with = train(&suite, variation, Some(&demos), 24_000);
     let without = train(&suite, variation, None, 24_000);
     eprintln!("success: PPO+DAPG {with:.2}, PPO {without:.2}");
@@ -109,7 +117,9 @@ fn dapg_with_expert_demos_beats_ppo_at_the_same_budget() {
 #[test]
 fn demo_sets_round_trip_and_empty_is_an_error() {
     let suite = suite();
-    let demos = expert_demos(&mut TurnFaucet::new(suite, TaskConfig::default()), 5, 3, 2).unwrap();
+    let demos =
+        expert_demos(&mut TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Fingertip)), 5, 3, 2)
+            .unwrap();
     assert_eq!(demos.num_episodes(), 3);
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("demos.safetensors");

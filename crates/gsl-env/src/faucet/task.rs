@@ -477,6 +477,7 @@ impl TurnFaucet {
             base_pose: ep.scene.base_pose,
             outward: if (grasp - anchor).dot(axis) >= 0.0 { axis } else { -axis },
             object_top: ep.object_top,
+            target_body: jp.child_body,
         })
     }
 
@@ -557,6 +558,8 @@ pub struct Privileged {
     pub outward: Vector,
     /// Highest point of the object at rest, world z.
     pub object_top: f32,
+    /// The target link's body in the scene (`Scene::bodies` index).
+    pub target_body: usize,
 }
 
 impl Env for TurnFaucet {

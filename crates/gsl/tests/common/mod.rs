@@ -27,9 +27,12 @@ pub fn err(out: Output, needles: &[&str]) {
 }
 
 /// Every phase with a few thousand steps on 4 faucets; an easy target (5% of the joint range)
-/// so that some episodes succeed and the demo phase has something to collect.
+/// so that some episodes succeed and the demo phase has something to collect. The fingertip
+/// task: the pipeline's mechanics do not depend on the agent, and it is 5x cheaper than the
+/// Panda (which `cli_run` runs once on its own).
 pub const TINY: &str = r#"
 [task]
+agent = "fingertip"
 target_fraction = 0.05
 [suite]
 size = 4
