@@ -120,7 +120,7 @@ fn bad_input_is_a_clear_error() {
     ]));
     err(
         gsl(&["train", "--env", "faucet", "--out", p(&run), "--resume", "--steps", "800"]),
-        &["observations of size 3", "22"],
+        &["observations of size 3", "40 and 7"],
     );
     // A corrupt tensor file, and a run resumed with a different config.
     let good = std::fs::read(run.join("checkpoint.safetensors")).unwrap();

@@ -295,7 +295,7 @@ impl TaskConfig {
         if let Some((k, v)) = finite[1..].iter().find(|(k, v)| *k != "object_yaw" && *v < 0.0) {
             return Err(format!("{k} = {v} must not be negative"));
         }
-        if !(self.control_hz > 0.0) {
+        if self.control_hz <= 0.0 {
             return Err(format!("control_hz = {} must be positive", self.control_hz));
         }
         if self.substeps == 0 || self.substeps > 1000 {

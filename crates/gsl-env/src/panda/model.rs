@@ -225,7 +225,7 @@ impl PandaModel {
             e.fixed_rows_mut::<3>(0).copy_from(&e_pos);
             e.fixed_rows_mut::<3>(3).copy_from(&e_rot);
             let jjt = jac * jac.transpose() + nalgebra::Matrix6::identity() * DAMPING;
-            let Some(chol) = jjt.cholesky() else { return None };
+            let chol = jjt.cholesky()?;
             let dq = jac.transpose() * chol.solve(&e);
             let biggest = dq.amax();
             let scale = if biggest > MAX_STEP { MAX_STEP / biggest } else { 1.0 };

@@ -41,11 +41,13 @@ pub enum BenchTarget {
         json: bool,
     },
     /// TurnFaucet control steps per second (random actions over the 60 faucets): one env on one
-    /// thread, and a VecEnv over all cores.
+    /// thread, and a VecEnv over all cores; for the Panda, where one control step's time goes.
     Env {
         /// Control steps to time per configuration.
         #[arg(long, default_value_t = 20_000)]
         steps: usize,
+        #[command(flatten)]
+        task: super::env::TaskArgs,
         #[arg(long)]
         json: bool,
     },
@@ -124,14 +126,30 @@ pub struct EnvBenchRow {
     pub steps_per_second: f64,
     /// Share of the time spent inside rapier's `step` (single env only).
     pub physics_fraction: Option<f64>,
+    /// Single env only: microseconds per control step in each part.
+    pub breakdown: Option<StepBreakdown>,
 }
 
-pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
-    use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+/// Where one control step's time goes (single env, one thread).
+#[derive(Debug, Serialize)]
+pub struct StepBreakdown {
+    /// `substeps` physics steps (contacts, multibody solve, integration).
+    pub physics_us: f64,
+    /// The controller: inverse kinematics for pd_ee_delta_pose (Panda only).
+    pub controller_us: f64,
+    /// The reward's finger-to-handle distance.
+    pub distance_us: f64,
+    /// Everything else: observation, reward terms, bookkeeping.
+    pub other_us: f64,
+}
+
+pub fn env_rows(steps: usize, cfg: &gsl_env::faucet::TaskConfig) -> Result<Vec<EnvBenchRow>> {
+    use gsl_env::faucet::{FaucetSuite, TurnFaucet};
     use gsl_env::{Env, VecEnv};
     use rand::{Rng, SeedableRng};
     let suite = std::sync::Arc::new(FaucetSuite::builtin(60, 0).map_err(anyhow::Error::msg)?);
-    let cfg = TaskConfig::default();
+    let cfg = cfg.clone();
+    let act = cfg.action_dim();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let mut rows = Vec::new();
 
@@ -141,7 +159,7 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
     env.reset(0, variation)?;
     let t = Instant::now();
     for i in 0..steps {
-        let a = [0; 3].map(|_| rng.random_range(-1.0f32..1.0));
+        let a: Vec<f32> = (0..act).map(|_| rng.random_range(-1.0f32..1.0)).collect();
         let s = env.step(&a)?;
         if s.terminated || s.truncated {
             variation = (variation + 1) % suite.len();
@@ -149,25 +167,52 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
         }
     }
     let total = t.elapsed().as_secs_f64();
-    let mut physics = 0.0;
-    env.reset(0, 0)?;
-    for _ in 0..steps.min(5_000) {
-        let scene = env.scene_mut().expect("reset");
-        let target = scene.effector_state().0;
-        let t = Instant::now();
-        for _ in 0..cfg.substeps {
-            scene.step(target);
+    // The parts on their own, on a fresh episode per faucet, random actions.
+    let (mut physics, mut controller, mut distance, mut n) = (0.0, 0.0, 0.0, 0usize);
+    let per_faucet = (steps.min(6_000) / suite.len()).max(1);
+    for v in 0..suite.len() {
+        env.reset(v as u64, v)?;
+        for _ in 0..per_faucet {
+            let a: Vec<f32> = (0..act).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+            let scene = env.scene_mut().expect("reset");
+            let t = Instant::now();
+            let targets = scene.arm().map(|arm| {
+                let q = arm.qpos(&scene.world);
+                gsl_env::panda::controller::targets(cfg.controller, &a, &q)
+            });
+            controller += t.elapsed().as_secs_f64();
+            if let (Some(arm), Some(t)) = (scene.arm().cloned(), targets) {
+                arm.set_targets(&mut scene.world, &t.qpos);
+            }
+            let target = scene.effector_state().0;
+            let t = Instant::now();
+            for _ in 0..cfg.substeps {
+                scene.step(target);
+            }
+            physics += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            std::hint::black_box(
+                scene.effector_distance_to_body(scene.plan.joints[scene.plan.switches[0]].child_body),
+            );
+            distance += t.elapsed().as_secs_f64();
+            n += 1;
         }
-        physics += t.elapsed().as_secs_f64();
     }
-    let physics_per_step = physics / steps.min(5_000) as f64;
+    let per_step = total / steps as f64;
+    let us = |x: f64| 1e6 * x / n as f64;
     rows.push(EnvBenchRow {
         config: "single env".into(),
         envs: 1,
         threads: 1,
         substeps: cfg.substeps,
         steps_per_second: steps as f64 / total,
-        physics_fraction: Some((physics_per_step / (total / steps as f64)).min(1.0)),
+        physics_fraction: Some((physics / n as f64 / per_step).min(1.0)),
+        breakdown: Some(StepBreakdown {
+            physics_us: us(physics),
+            controller_us: us(controller),
+            distance_us: us(distance),
+            other_us: (1e6 * per_step - us(physics) - us(controller) - us(distance)).max(0.0),
+        }),
     });
 
     let threads = rayon::current_num_threads();
@@ -183,7 +228,7 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
             let rounds = steps / envs;
             let t = Instant::now();
             for _ in 0..rounds {
-                let a: Vec<f32> = (0..envs * 3).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+                let a: Vec<f32> = (0..envs * act).map(|_| rng.random_range(-1.0f32..1.0)).collect();
                 v.step(&a)?;
             }
             let way = |p: Option<bool>| if p == Some(true) { "rayon" } else { "serial" };
@@ -198,6 +243,7 @@ pub fn env_rows(steps: usize) -> Result<Vec<EnvBenchRow>> {
                 substeps: cfg.substeps,
                 steps_per_second: (rounds * envs) as f64 / t.elapsed().as_secs_f64(),
                 physics_fraction: None,
+                breakdown: None,
             });
         }
     }
@@ -331,20 +377,29 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 );
             }
         }
-        &BenchTarget::Env { steps, json } => {
-            let rows = env_rows(steps)?;
+        BenchTarget::Env { steps, task, json } => {
+            let (steps, json) = (*steps, *json);
+            let cfg = task.over(&gsl_env::faucet::TaskConfig::default())?;
+            let rows = env_rows(steps, &cfg)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
+                println!("agent {}, controller {}", cfg.agent.name(), cfg.controller.name());
                 println!(
                     "{:<24} {:>5} {:>8} {:>9} {:>12} {:>9}",
                     "config", "envs", "threads", "substeps", "steps/s", "physics"
                 );
-                for r in rows {
+                for r in &rows {
                     let phys = r.physics_fraction.map_or("-".into(), |f| format!("{:.0}%", 100.0 * f));
                     println!(
                         "{:<24} {:>5} {:>8} {:>9} {:>12.0} {:>9}",
                         r.config, r.envs, r.threads, r.substeps, r.steps_per_second, phys
+                    );
+                }
+                if let Some(b) = rows.first().and_then(|r| r.breakdown.as_ref()) {
+                    println!(
+                        "one control step: physics {:.0} µs, controller {:.0} µs, reward distance {:.0} µs, other {:.0} µs",
+                        b.physics_us, b.controller_us, b.distance_us, b.other_us
                     );
                 }
             }

@@ -322,7 +322,12 @@ impl RunConfig {
         match p {
             Preset::Paper => RunConfig::default(),
             Preset::Quick => {
-                let mut c = RunConfig::default();
+                // The fingertip: the Panda at 500 Hz is ~5x slower per sample, and this preset
+                // is the few-minutes demonstration (the Panda quick run would take ~30 min).
+                let mut c = RunConfig {
+                    task: TaskConfig::for_agent(gsl_env::faucet::task::AgentKind::Fingertip),
+                    ..RunConfig::default()
+                };
                 c.suite.size = 20;
                 c.generalist = GeneralistConfig { steps: 400_000, plateau_window: 0, plateau_margin: 0.01 };
                 c.eval.episodes = 20;
@@ -498,6 +503,33 @@ mod tests {
             let back = RunConfig::parse_over(RunConfig::default(), &c.to_toml()).unwrap();
             assert_eq!(back, c);
         }
+    }
+
+    #[test]
+    fn agent_key_brings_that_agents_defaults_and_old_run_configs_mean_the_fingertip() {
+        use gsl_env::faucet::task::{AgentKind, ObsMode};
+        use gsl_env::panda::Controller;
+        // A user's config without an agent: the base's (the paper preset: the Panda).
+        let c = RunConfig::parse_over(RunConfig::default(), "[task]\nmax_steps = 100\n").unwrap();
+        assert_eq!((c.task.agent, c.task.substeps, c.task.max_steps), (AgentKind::Panda, 25, 100));
+        // Naming the fingertip switches every agent-dependent default, keys given still win.
+        let c = RunConfig::parse_over(RunConfig::default(), "[task]\nagent = \"fingertip\"\nsubsteps = 7\n")
+            .unwrap();
+        assert_eq!(c.task.controller, Controller::PdEeDeltaPos);
+        assert_eq!((c.task.obs, c.task.substeps), (ObsMode::Privileged, 7));
+        // A run directory's config.toml written before the Panda task (no agent key): fingertip.
+        let mut old = RunConfig::preset(Preset::Quick).to_toml();
+        for key in ["agent", "obs", "controller", "object_yaw", "qpos_noise", "arm_colliders"] {
+            old = old.lines().filter(|l| !l.starts_with(&format!("{key} ="))).collect::<Vec<_>>().join("\n");
+        }
+        let saved = RunConfig::parse_saved(&old).unwrap();
+        assert_eq!(saved, RunConfig::preset(Preset::Quick));
+        // An invalid combination or an unknown agent is an error naming the valid ones.
+        let e = RunConfig::parse_over(RunConfig::default(), "[task]\ncontroller = \"pd_ee_delta_pos\"\n")
+            .unwrap_err();
+        assert!(format!("{e:#}").contains("valid: pd_ee_delta_pose, pd_joint_delta_pos"), "{e:#}");
+        let e = RunConfig::parse_over(RunConfig::default(), "[task]\nagent = \"ur5\"\n").unwrap_err();
+        assert!(format!("{e:#}").contains("panda") && format!("{e:#}").contains("fingertip"), "{e:#}");
     }
 
     #[test]
