@@ -75,3 +75,28 @@ fn unknown_ids_and_bad_object_folders_are_errors() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no object folders"));
 }
+
+#[test]
+fn spec_describes_each_agents_spaces_and_rejects_invalid_combinations() {
+    let panda = json(gsl(&["env", "spec", "--json"]));
+    assert_eq!(
+        (panda["agent"].as_str(), panda["obs_dim"].as_u64(), panda["action_dim"].as_u64()),
+        (Some("panda"), Some(40), Some(7))
+    );
+    assert_eq!(panda["obs_names"].as_array().unwrap().len(), 40);
+    assert_eq!(panda["obs_names"][39], "angle_dist");
+    assert_eq!((panda["control_hz"].as_f64(), panda["physics_hz"].as_f64()), (Some(20.0), Some(500.0)));
+    let joints =
+        json(gsl(&["env", "spec", "--controller", "pd_joint_delta_pos", "--obs", "privileged", "--json"]));
+    assert_eq!((joints["obs_dim"].as_u64(), joints["action_dim"].as_u64()), (Some(49), Some(8)));
+    let tip = json(gsl(&["env", "spec", "--agent", "fingertip", "--json"]));
+    assert_eq!((tip["obs_dim"].as_u64(), tip["action_dim"].as_u64()), (Some(22), Some(3)));
+    assert_eq!(tip["controller"], "pd_ee_delta_pos");
+    let bad = gsl(&["env", "spec", "--agent", "fingertip", "--controller", "pd_ee_delta_pose"]);
+    assert!(!bad.status.success());
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("valid: pd_ee_delta_pos"), "{msg}");
+    let bad = gsl(&["env", "spec", "--agent", "ur5"]);
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && msg.contains("panda") && msg.contains("fingertip"), "{msg}");
+}
