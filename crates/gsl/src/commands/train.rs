@@ -260,12 +260,18 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         );
     }
     let config_path = args.checkpoint.join("config.toml");
-    let cfg = match std::fs::read_to_string(&config_path) {
-        Ok(t) => {
+    // A pipeline phase directory (RUN/phases/NAME) keeps no config of its own: its run's.
+    let run_config = args.checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
+    let cfg = match (std::fs::read_to_string(&config_path), std::fs::read_to_string(&run_config)) {
+        (Ok(t), _) => {
             TrainConfig::parse_saved(&t).with_context(|| format!("{}: unreadable", config_path.display()))?
         }
-        // A pipeline phase directory keeps no config of its own: its run's task.
-        Err(_) => TrainConfig::default(),
+        (Err(_), Ok(t)) => {
+            let run = crate::pipeline::config::RunConfig::parse_saved(&t)
+                .with_context(|| format!("{}: unreadable", run_config.display()))?;
+            TrainConfig { ppo: run.ppo, task: run.task }
+        }
+        _ => TrainConfig::default(),
     };
     let suite = Arc::new(args.suite.load()?);
     let probe = TurnFaucet::new(suite.clone(), cfg.task.clone());

@@ -166,6 +166,9 @@ pub struct DemoRecord {
     pub source: String,
     pub episodes: usize,
     pub samples: usize,
+    /// How the source policy acted: demonstrations are its mean actions ("deterministic").
+    #[serde(default)]
+    pub mode: Option<crate::training::EvalMode>,
 }
 
 /// The numbers a run ends with (printed by `gsl run`, read by the report and `gsl experiment`).
@@ -628,6 +631,7 @@ impl Run {
                 source: sources[v].clone(),
                 episodes: s.num_episodes(),
                 samples: s.len(),
+                mode: Some(crate::training::EvalMode::Deterministic),
             });
         }
         if all.is_empty() {
