@@ -2,7 +2,7 @@
 //! the way it turns. It proves every variation solvable and is a demonstration source.
 //!
 //! The same waypoints drive both agents: the fingertip's centre, or the Panda's TCP with the
-//! gripper closed and pointing along the handle's axis into it (fixed for the episode), turned
+//! gripper closed and pointing along the handle's axis into it (turning with the handle), turned
 //! into the controller's action (a TCP-frame pose delta, or joint deltas through inverse
 //! kinematics).
 
@@ -134,8 +134,7 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged) -> Rotation {
     let x = y.cross(z);
     let a = Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z));
     let b = a * Rotation::from_rotation_z(std::f32::consts::PI);
-    let Some(arm) = env.scene().and_then(|s| s.arm().map(|arm| arm.qpos(&s.world))) else { return a };
-    let q: Vec<f64> = arm[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+    let Some(q) = arm_angles(env) else { return a };
     let m = PandaModel::get();
     let limits = m.arm_limits();
     let base = Vector::from(super::task::PANDA_BASE);
@@ -164,6 +163,13 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged) -> Rotation {
     }
 }
 
+/// The arm's seven joint angles now, for the kinematic model (None before a Panda episode).
+fn arm_angles(env: &TurnFaucet) -> Option<Vec<f64>> {
+    let scene = env.scene()?;
+    let qpos = scene.arm()?.qpos(&scene.world);
+    Some(qpos[..panda::ARM_DOF].iter().map(|&v| v as f64).collect())
+}
+
 fn to_na(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x as f64, v.y as f64, v.z as f64)
 }
@@ -180,10 +186,7 @@ fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation
     let base = Vector::from(super::task::PANDA_BASE);
     match env.config.controller {
         Controller::PdJointDeltaPos => {
-            let scene = env.scene().expect("running episode");
-            let arm = scene.arm().expect("a Panda scene");
-            let qpos = arm.qpos(&scene.world);
-            let q: Vec<f64> = qpos[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+            let q = arm_angles(env).expect("a running Panda episode");
             // One control step's worth of the way (≤ 0.1 m, ≤ 0.1 rad), solved exactly.
             let step = (target - p.ee).clamp_length_max(0.1);
             let rot_err = (goal_rot * tcp_rot.inverse()).scaled_axis();
@@ -213,10 +216,7 @@ fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation
                 .collect();
             // The controller holds still when its inverse kinematics fails: plan around that
             // (the expert may look ahead), with smaller steps, then without the turn.
-            let scene = env.scene().expect("running episode");
-            let arm = scene.arm().expect("a Panda scene");
-            let qpos = arm.qpos(&scene.world);
-            let q: Vec<f64> = qpos[..panda::ARM_DOF].iter().map(|&v| v as f64).collect();
+            let q = arm_angles(env).expect("a running Panda episode");
             let m = PandaModel::get();
             let tcp = m.tcp_pose(&q);
             let feasible =

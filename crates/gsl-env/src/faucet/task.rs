@@ -477,7 +477,6 @@ impl TurnFaucet {
             base_pose: ep.scene.base_pose,
             outward: if (grasp - anchor).dot(axis) >= 0.0 { axis } else { -axis },
             object_top: ep.object_top,
-            target_body: jp.child_body,
         })
     }
 
@@ -558,8 +557,6 @@ pub struct Privileged {
     pub outward: Vector,
     /// Highest point of the object at rest, world z.
     pub object_top: f32,
-    /// The target link's body in the scene (`Scene::bodies` index).
-    pub target_body: usize,
 }
 
 impl Env for TurnFaucet {
@@ -672,14 +669,17 @@ impl Env for TurnFaucet {
                     ep.scene.step(target);
                 }
             }
-            super::sim::Agent::Panda(arm) => {
-                let arm = arm.clone();
-                let qpos = arm.qpos(&ep.scene.world);
+            super::sim::Agent::Panda(_) => {
+                // Borrow the arm and the world apart (no clone of the arm's handles per step).
+                let Scene { agent: super::sim::Agent::Panda(arm), world, .. } = &mut ep.scene else {
+                    unreachable!("matched a Panda scene")
+                };
+                let qpos = arm.qpos(world);
                 let t = panda::controller::targets(self.config.controller, action, &qpos);
                 ep.ik_failures += usize::from(t.ik_failed);
-                arm.set_targets(&mut ep.scene.world, &t.qpos);
+                arm.set_targets(world, &t.qpos);
                 for _ in 0..substeps {
-                    ep.scene.world.step();
+                    world.step();
                 }
             }
         }
