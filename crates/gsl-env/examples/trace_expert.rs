@@ -30,6 +30,18 @@ fn main() {
             format!("{expert:?}").chars().skip(17).take(12).collect::<String>(),
             p.ee.x, p.ee.y, p.ee.z, p.grasp.x, p.grasp.y, p.grasp.z, angle, target, s.reward, env.ik_failures()
         );
+        if std::env::var("QPOS").is_ok() {
+            let scene = env.scene().expect("episode");
+            let arm = scene.arm().expect("a Panda episode");
+            let q = arm.qpos(&scene.world);
+            let limits = gsl_env::panda::PandaModel::get().arm_limits();
+            let margin: Vec<String> = (0..7)
+                .map(|i| {
+                    format!("{:+.2}({:.2})", q[i], (q[i] as f64 - limits[i].0).min(limits[i].1 - q[i] as f64))
+                })
+                .collect();
+            println!("    qpos(margin) {}", margin.join(" "));
+        }
         if std::env::var("CONTACTS").is_ok() {
             let scene = env.scene().expect("episode");
             let name = |c: rapier3d::prelude::ColliderHandle| {
@@ -47,6 +59,13 @@ fn main() {
             for pair in scene.world.narrow_phase.contact_pairs() {
                 if pair.has_any_active_contact() {
                     print!("    contact {} - {}", name(pair.collider1), name(pair.collider2));
+                    let c1 = &scene.world.colliders[pair.collider1];
+                    if let Some(m) = pair.manifolds().first() {
+                        if let Some(pt) = m.points.first() {
+                            let w = c1.position().transform_point(pt.local_p1);
+                            print!(" at [{:+.3} {:+.3} {:+.3}]", w.x, w.y, w.z);
+                        }
+                    }
                 }
             }
             println!();
