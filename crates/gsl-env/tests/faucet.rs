@@ -273,19 +273,24 @@ fn malformed_objects_are_named_errors() {
                 "textured_objs/handle.obj",
             ),
             Some(TETRA),
-            "joint 'hinge' has no limits",
+            "no revolute joint with a range to turn",
         ),
         (
+            // Without semantics.txt naming it, a continuous joint is not a switch.
             urdf_with(&GOOD_JOINT.replace("revolute", "continuous"), "textured_objs/handle.obj"),
             Some(TETRA),
-            "has no limits",
+            "no revolute joint with a range to turn",
         ),
         (
             urdf_with(&GOOD_JOINT.replace("0 0 1", "0 0 0"), "textured_objs/handle.obj"),
             Some(TETRA),
             "axis [0.0, 0.0, 0.0]",
         ),
-        (urdf_with(&GOOD_JOINT.replace("0 0 1", "0 nan 1"), "textured_objs/handle.obj"), Some(TETRA), "axis"),
+        (
+            urdf_with(&GOOD_JOINT.replace("0 0 1", "0 nan 1"), "textured_objs/handle.obj"),
+            Some(TETRA),
+            "xyz=\"0 nan 1\": 'nan' is not a finite number",
+        ),
         (
             urdf_with(GOOD_JOINT, "textured_objs/handle.obj"),
             Some("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"),
@@ -302,6 +307,18 @@ fn malformed_objects_are_named_errors() {
             "limits [0, -1]",
         ),
         ("<robot name=\"x\"><link".to_string(), None, "not a valid URDF"),
+        (urdf_with(GOOD_JOINT, "../outside.obj"), Some(TETRA), "outside the object's folder"),
+        (urdf_with(GOOD_JOINT, "/etc/hostname"), Some(TETRA), "outside the object's folder"),
+        (
+            urdf_with(GOOD_JOINT, "textured_objs/handle.obj").replace("<mesh ", "<mesh scale=\"nan 1 1\" "),
+            Some(TETRA),
+            "not a finite number",
+        ),
+        (
+            urdf_with(GOOD_JOINT, "textured_objs/handle.obj").replace("<mesh ", "<mesh scale=\"0 1 1\" "),
+            Some(TETRA),
+            "must be finite and non-zero",
+        ),
     ];
     for (text, obj, needle) in cases {
         let _ = std::fs::remove_dir_all(dir.path().join("thing"));

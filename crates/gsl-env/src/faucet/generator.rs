@@ -142,24 +142,8 @@ pub fn rest_extent(obj: &ArticulatedObject) -> f32 {
 }
 
 fn scale_object(obj: &mut ArticulatedObject, s: f32) {
-    let scale_shape = |sh: &mut Shape| {
-        sh.origin.xyz = sh.origin.xyz.map(|v| v * s);
-        match &mut sh.geometry {
-            Geometry::Box { size } => *size = size.map(|v| v * s),
-            Geometry::Cylinder { radius, length } => {
-                *radius *= s;
-                *length *= s;
-            }
-            Geometry::Sphere { radius } => *radius *= s,
-            Geometry::Mesh { scale, .. } => *scale = scale.map(|v| v * s),
-        }
-    };
-    for l in &mut obj.links {
-        l.collision.iter_mut().for_each(scale_shape);
-        l.visual.iter_mut().for_each(scale_shape);
-    }
+    obj.scale_geometry(s);
     for j in &mut obj.joints {
-        j.origin.xyz = j.origin.xyz.map(|v| v * s);
         // Friction torques scale with the lever arm.
         j.friction *= s;
         j.damping *= s;

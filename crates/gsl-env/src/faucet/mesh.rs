@@ -114,68 +114,102 @@ impl TriMesh {
     }
 
     /// Hand-written rather than tobj so that an error names the line and the vertex at fault.
-    /// Parses OBJ text (vertices and faces; polygons are fanned into triangles; normals and
-    /// texture coordinates ignored). Checks indices and finiteness.
+    /// Parses OBJ text (vertices and faces; polygons are fanned into triangles; normals,
+    /// texture coordinates and materials ignored). Checks indices and finiteness.
     pub fn from_obj(text: &str) -> Result<TriMesh, String> {
-        let mut mesh = TriMesh::default();
-        let mut faces: Vec<(usize, Vec<i64>)> = Vec::new();
-        for (lineno, line) in text.lines().enumerate() {
-            let mut parts = line.split_whitespace();
-            match parts.next() {
-                Some("v") => {
-                    let xyz: Vec<f32> =
-                        parts.take(3).map(|p| p.parse::<f32>()).collect::<Result<_, _>>().map_err(|_| {
-                            format!("line {}: vertex coordinates are not numbers: '{line}'", lineno + 1)
-                        })?;
-                    if xyz.len() != 3 {
-                        return Err(format!("line {}: vertex needs 3 coordinates: '{line}'", lineno + 1));
-                    }
-                    if xyz.iter().any(|v| !v.is_finite()) {
-                        return Err(format!(
-                            "line {}: vertex {} is not finite: '{line}'",
-                            lineno + 1,
-                            mesh.vertices.len() + 1
-                        ));
-                    }
-                    mesh.vertices.push([xyz[0], xyz[1], xyz[2]]);
-                }
-                Some("f") => {
-                    let idx: Vec<i64> = parts
-                        .map(|p| p.split('/').next().unwrap_or("").parse::<i64>())
-                        .collect::<Result<_, _>>()
-                        .map_err(|_| {
-                            format!("line {}: face indices are not integers: '{line}'", lineno + 1)
-                        })?;
-                    if idx.len() < 3 {
-                        return Err(format!("line {}: a face needs at least 3 vertices", lineno + 1));
-                    }
-                    faces.push((lineno + 1, idx));
-                }
-                _ => {}
-            }
-        }
-        let n = mesh.vertices.len() as i64;
-        for (lineno, idx) in faces {
-            let resolved: Vec<u32> = idx
-                .iter()
-                .map(|&i| {
-                    let r = if i < 0 { n + i } else { i - 1 }; // OBJ: 1-based, negatives from the end
-                    if r < 0 || r >= n {
-                        Err(format!("line {lineno}: face index {i} out of range (mesh has {n} vertices)"))
-                    } else {
-                        Ok(r as u32)
-                    }
-                })
-                .collect::<Result<_, _>>()?;
-            for k in 1..resolved.len() - 1 {
-                mesh.triangles.push([resolved[0], resolved[k], resolved[k + 1]]);
-            }
-        }
-        if mesh.triangles.is_empty() {
-            return Err("no faces".into());
-        }
+        let (mesh, _) = parse_obj(text)?;
         Ok(mesh)
     }
+
+    /// The OBJ's parts (`o` and `g` sections with faces), each with just the vertices its faces
+    /// use: how convex-decomposed files (PartNet-Mobility's `mobility_cvx.urdf` meshes) keep one
+    /// convex piece per part.
+    pub fn obj_parts(text: &str) -> Result<Vec<TriMesh>, String> {
+        let (mesh, starts) = parse_obj(text)?;
+        let mut parts = Vec::new();
+        for (k, &start) in starts.iter().enumerate() {
+            let end = starts.get(k + 1).copied().unwrap_or(mesh.triangles.len());
+            if start == end {
+                continue;
+            }
+            let mut index = std::collections::BTreeMap::new();
+            let mut part = TriMesh::default();
+            for t in &mesh.triangles[start..end] {
+                let tri = t.map(|v| {
+                    *index.entry(v).or_insert_with(|| {
+                        part.vertices.push(mesh.vertices[v as usize]);
+                        (part.vertices.len() - 1) as u32
+                    })
+                });
+                part.triangles.push(tri);
+            }
+            parts.push(part);
+        }
+        Ok(parts)
+    }
+}
+
+/// The whole mesh, and the first triangle of each `o`/`g` section (the first section starts
+/// at 0). Face indices are resolved as OBJ defines them: 1-based, negative ones counting back
+/// from the last vertex read so far.
+fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
+    let mut mesh = TriMesh::default();
+    let mut starts = vec![0];
+    for (lineno, line) in text.lines().enumerate() {
+        let lineno = lineno + 1;
+        let mut parts = line.split_whitespace();
+        match parts.next() {
+            Some("v") => {
+                let xyz: Vec<f32> =
+                    parts.take(3).map(|p| p.parse::<f32>()).collect::<Result<_, _>>().map_err(|_| {
+                        format!("line {lineno}: vertex coordinates are not numbers: '{line}'")
+                    })?;
+                if xyz.len() != 3 {
+                    return Err(format!("line {lineno}: vertex needs 3 coordinates: '{line}'"));
+                }
+                if xyz.iter().any(|v| !v.is_finite()) {
+                    return Err(format!(
+                        "line {lineno}: vertex {} is not finite: '{line}'",
+                        mesh.vertices.len() + 1
+                    ));
+                }
+                mesh.vertices.push([xyz[0], xyz[1], xyz[2]]);
+            }
+            Some("f") => {
+                let n = mesh.vertices.len() as i64;
+                let resolved: Vec<u32> = parts
+                    .map(|p| {
+                        let i =
+                            p.split('/').next().unwrap_or("").parse::<i64>().map_err(|_| {
+                                format!("line {lineno}: face indices are not integers: '{line}'")
+                            })?;
+                        let r = if i < 0 { n + i } else { i - 1 };
+                        if i == 0 || r < 0 || r >= n {
+                            Err(format!(
+                                "line {lineno}: face index {i} out of range ({n} vertices read so far)"
+                            ))
+                        } else {
+                            Ok(r as u32)
+                        }
+                    })
+                    .collect::<Result<_, _>>()?;
+                if resolved.len() < 3 {
+                    return Err(format!("line {lineno}: a face needs at least 3 vertices"));
+                }
+                for k in 1..resolved.len() - 1 {
+                    mesh.triangles.push([resolved[0], resolved[k], resolved[k + 1]]);
+                }
+            }
+            Some("o" | "g") if *starts.last().expect("never empty") != mesh.triangles.len() => {
+                starts.push(mesh.triangles.len());
+            }
+            _ => {}
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err("no faces".into());
+    }
+    Ok((mesh, starts))
 }
 
 /// The mesh of a primitive shape in its link's frame (meshes are looked up by the caller).
@@ -184,7 +218,7 @@ pub fn primitive_mesh(shape: &Shape) -> Option<TriMesh> {
         Geometry::Box { size } => TriMesh::cuboid(*size),
         Geometry::Cylinder { radius, length } => TriMesh::cylinder(*radius, *length),
         Geometry::Sphere { radius } => TriMesh::sphere(*radius),
-        Geometry::Mesh { .. } => return None,
+        Geometry::Mesh { .. } | Geometry::ConvexMesh { .. } => return None,
     };
     let pose = shape.origin.pose();
     let mut out = TriMesh::default();

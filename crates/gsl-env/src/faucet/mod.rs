@@ -20,7 +20,7 @@ pub fn surface_mesh(obj: &ArticulatedObject) -> TriMesh {
             let local = match mesh::primitive_mesh(shape) {
                 Some(m) => m,
                 None => match &shape.geometry {
-                    Geometry::Mesh { filename, scale } => {
+                    Geometry::Mesh { filename, scale } | Geometry::ConvexMesh { filename, scale } => {
                         let Some(m) = obj.meshes.get(filename) else { continue };
                         let o = shape.origin.pose();
                         let s = Vector::from(*scale);

@@ -29,15 +29,19 @@ pub struct BodyPlan {
     pub mesh: TriMesh,
 }
 
-/// A revolute joint of the object between two bodies.
+/// A moving joint of the object between two bodies: revolute (limits infinite when continuous)
+/// or prismatic.
 #[derive(Clone, Debug)]
 pub struct JointPlan {
     pub name: String,
+    /// Slides along its axis instead of turning about it.
+    pub prismatic: bool,
     pub parent_body: usize,
     pub child_body: usize,
     /// Joint frame in each body's frame; the frame's x axis is the rotation axis.
     pub frame_in_parent: Pose,
     pub frame_in_child: Pose,
+    /// Range (rad or m); ±infinity for a continuous joint.
     pub lower: f32,
     pub upper: f32,
     pub damping: f32,
@@ -58,6 +62,19 @@ pub struct ObjectPlan {
 /// The rotation taking the x axis onto `axis` (shortest arc).
 fn x_to(axis: Vector) -> Rotation {
     Rotation::from_rotation_arc(Vector::X, axis.normalize())
+}
+
+/// parry's convex decomposition (VHACD), or None where it finds no part with volume (parry's
+/// own `SharedShape::convex_decomposition` would panic building an empty compound).
+fn convex_parts(vertices: &[Vector], triangles: &[[u32; 3]]) -> Option<SharedShape> {
+    use rapier3d::parry::transformation::vhacd::{VHACDParameters, VHACD};
+    let decomp = VHACD::decompose(&VHACDParameters::default(), vertices, triangles, true);
+    let parts: Vec<(Pose, SharedShape)> = decomp
+        .compute_exact_convex_hulls(vertices, triangles)
+        .into_iter()
+        .filter_map(|(v, i)| SharedShape::convex_mesh(v, &i).map(|c| (Pose::IDENTITY, c)))
+        .collect();
+    (!parts.is_empty()).then(|| SharedShape::compound(parts))
 }
 
 impl ObjectPlan {
@@ -110,14 +127,22 @@ impl ObjectPlan {
                         SharedShape::cylinder(length / 2.0, *radius),
                     ),
                     Geometry::Sphere { radius } => (pose, SharedShape::ball(*radius)),
-                    Geometry::Mesh { filename, scale } => {
+                    Geometry::Mesh { filename, scale } | Geometry::ConvexMesh { filename, scale } => {
                         let m = obj
                             .meshes
                             .get(filename)
                             .ok_or_else(|| format!("mesh '{filename}' not loaded"))?;
                         let s = Vector::from(*scale);
                         let verts: Vec<Vector> = m.vertices.iter().map(|&v| Vector::from(v) * s).collect();
-                        (pose, SharedShape::convex_decomposition(&verts, &m.triangles))
+                        let shape = if matches!(shape.geometry, Geometry::ConvexMesh { .. }) {
+                            SharedShape::convex_hull(&verts)
+                        } else {
+                            convex_parts(&verts, &m.triangles)
+                        };
+                        let shape = shape.ok_or_else(|| {
+                            format!("link '{name}': collision mesh '{filename}' encloses no volume (flat or degenerate)")
+                        })?;
+                        (pose, shape)
                     }
                 };
                 body.shapes.push((collider_pose, s));
@@ -136,7 +161,10 @@ impl ObjectPlan {
         let mut joints = Vec::new();
         let mut switches = Vec::new();
         for j in &obj.joints {
-            let JointKind::Revolute { lower, upper } = j.kind else { continue };
+            if j.kind == JointKind::Fixed {
+                continue;
+            }
+            let (lower, upper) = j.kind.range();
             let (pb, cb) = (body_of[&j.parent], body_of[&j.child]);
             let parent_link_in_body = bodies[pb].rest_pose.inverse() * rest[&j.parent];
             let child_link_in_body = bodies[cb].rest_pose.inverse() * rest[&j.child];
@@ -146,6 +174,7 @@ impl ObjectPlan {
             }
             joints.push(JointPlan {
                 name: j.name.clone(),
+                prismatic: matches!(j.kind, JointKind::Prismatic { .. }),
                 parent_body: pb,
                 child_body: cb,
                 frame_in_parent: parent_link_in_body * j.origin.pose() * r,
@@ -275,10 +304,16 @@ fn insert_object(
     }
     let mut joints = Vec::new();
     for j in &plan.joints {
-        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-            .local_frame1(j.frame_in_parent)
-            .local_frame2(j.frame_in_child)
-            .limits(JointAxis::AngX, [j.lower, j.upper]);
+        let (mask, axis) = if j.prismatic {
+            (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX)
+        } else {
+            (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX)
+        };
+        let mut joint =
+            GenericJointBuilder::new(mask).local_frame1(j.frame_in_parent).local_frame2(j.frame_in_child);
+        if j.lower.is_finite() && j.upper.is_finite() {
+            joint = joint.limits(axis, [j.lower, j.upper]);
+        }
         let h = world
             .multibody_joints
             .insert(bodies[j.parent_body], bodies[j.child_body], joint, true)
@@ -299,7 +334,7 @@ fn insert_object(
         };
         mb.damping_mut()[dof] = damping;
         mb.frictions_mut()[dof] = friction;
-        if j.lower != 0.0 {
+        if j.lower.is_finite() && j.lower != 0.0 {
             let mut disp = vec![0.0; mb.ndofs()];
             disp[dof] = j.lower;
             mb.apply_displacements(&disp);

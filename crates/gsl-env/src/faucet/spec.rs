@@ -52,8 +52,15 @@ pub enum Geometry {
     Sphere {
         radius: f32,
     },
-    /// A triangle mesh file, relative to the URDF's folder.
+    /// A triangle mesh file, relative to the URDF's folder; as a collision shape, the simulator
+    /// decomposes it into convex parts.
     Mesh {
+        filename: String,
+        scale: [f32; 3],
+    },
+    /// One convex piece of a convex-decomposed collision mesh (a part of a `mobility_cvx.urdf`
+    /// mesh): the simulator takes its convex hull as it is.
+    ConvexMesh {
         filename: String,
         scale: [f32; 3],
     },
@@ -77,7 +84,42 @@ pub struct Link {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum JointKind {
     Fixed,
-    Revolute { lower: f32, upper: f32 },
+    /// Turns about the axis within [lower, upper] rad.
+    Revolute {
+        lower: f32,
+        upper: f32,
+    },
+    /// Turns about the axis without limits.
+    Continuous,
+    /// Slides along the axis within [lower, upper] m.
+    Prismatic {
+        lower: f32,
+        upper: f32,
+    },
+}
+
+impl JointKind {
+    /// URDF's name for the kind.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Fixed => "fixed",
+            JointKind::Revolute { .. } => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic { .. } => "prismatic",
+        }
+    }
+    /// Whether the joint turns (a handle on it can be a switch).
+    pub fn turns(self) -> bool {
+        matches!(self, JointKind::Revolute { .. } | JointKind::Continuous)
+    }
+    /// The joint's range (infinite for a continuous joint; 0 for a fixed one).
+    pub fn range(self) -> (f32, f32) {
+        match self {
+            JointKind::Fixed => (0.0, 0.0),
+            JointKind::Revolute { lower, upper } | JointKind::Prismatic { lower, upper } => (lower, upper),
+            JointKind::Continuous => (f32::NEG_INFINITY, f32::INFINITY),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,13 +152,55 @@ pub struct ArticulatedObject {
     pub name: String,
     pub links: Vec<Link>,
     pub joints: Vec<Joint>,
-    /// Names of the revolute joints that are switches, in order.
+    /// Names of the turning joints that are switches, in order.
     pub switches: Vec<String>,
     /// Mesh data for every `Geometry::Mesh` filename used by the links.
     pub meshes: BTreeMap<String, TriMesh>,
 }
 
 impl ArticulatedObject {
+    /// Scales every shape, mesh and joint origin by `s` (joint dynamics stay as they are).
+    pub fn scale_geometry(&mut self, s: f32) {
+        let scale_shape = |sh: &mut Shape| {
+            sh.origin.xyz = sh.origin.xyz.map(|v| v * s);
+            match &mut sh.geometry {
+                Geometry::Box { size } => *size = size.map(|v| v * s),
+                Geometry::Cylinder { radius, length } => {
+                    *radius *= s;
+                    *length *= s;
+                }
+                Geometry::Sphere { radius } => *radius *= s,
+                Geometry::Mesh { scale, .. } | Geometry::ConvexMesh { scale, .. } => {
+                    *scale = scale.map(|v| v * s)
+                }
+            }
+        };
+        for l in &mut self.links {
+            l.collision.iter_mut().for_each(scale_shape);
+            l.visual.iter_mut().for_each(scale_shape);
+        }
+        for j in &mut self.joints {
+            j.origin.xyz = j.origin.xyz.map(|v| v * s);
+            if let JointKind::Prismatic { lower, upper } = &mut j.kind {
+                *lower *= s;
+                *upper *= s;
+            }
+        }
+    }
+
+    /// Moves the whole object by `by` in its own frame (the root link's shapes and the joints
+    /// hanging from it).
+    pub fn translate(&mut self, by: [f32; 3]) {
+        let root = self.root().name.clone();
+        let add = |xyz: &mut [f32; 3]| (0..3).for_each(|k| xyz[k] += by[k]);
+        if let Some(l) = self.links.iter_mut().find(|l| l.name == root) {
+            l.collision.iter_mut().chain(l.visual.iter_mut()).for_each(|sh| add(&mut sh.origin.xyz));
+        }
+        for j in self.joints.iter_mut().filter(|j| j.parent == root) {
+            add(&mut j.origin.xyz);
+        }
+    }
+
     pub fn link(&self, name: &str) -> Option<&Link> {
         self.links.iter().find(|l| l.name == name)
     }
@@ -144,8 +228,11 @@ impl ArticulatedObject {
                 }
                 if let Some(parent) = poses.get(&j.parent).copied() {
                     let turn = match j.kind {
-                        JointKind::Revolute { .. } => {
+                        JointKind::Revolute { .. } | JointKind::Continuous => {
                             Pose::from_rotation(Rotation::from_axis_angle(Vector::from(j.axis), angle_of(j)))
+                        }
+                        JointKind::Prismatic { .. } => {
+                            Pose::from_translation(Vector::from(j.axis) * angle_of(j))
                         }
                         JointKind::Fixed => Pose::IDENTITY,
                     };

@@ -11,6 +11,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// Where to push a handle: a point on it, far from the axis, in the child body's frame.
@@ -31,7 +32,29 @@ pub struct Variation {
     pub object: Arc<ArticulatedObject>,
     pub plan: Arc<ObjectPlan>,
     pub handles: Vec<HandleGeometry>,
+    /// Where a loaded object came from and how it was sized; `None` for the built-in suite.
+    pub source: Option<ObjectSource>,
 }
+
+/// How an object loaded from a folder was sized and placed, and what the loader found.
+#[derive(Debug, Clone, Serialize)]
+pub struct ObjectSource {
+    pub folder: std::path::PathBuf,
+    pub report: super::urdf::LoadReport,
+    /// Factor applied to the file's coordinates.
+    pub scale: f32,
+    /// "metadata", "0.3 m rule" (ManiSkill2's: the largest side of the bounding box becomes
+    /// 0.3 m) or "gsl export" (already in metres and placed).
+    pub scale_from: String,
+    /// How far the object was raised (m): its bottom 1 cm above the ground, or the metadata's
+    /// offset plus 1 cm, as ManiSkill2.
+    pub lift: f32,
+}
+
+/// ManiSkill2's size for a loaded faucet: the largest side of its bounding box (m).
+pub const LOADED_SIZE: f32 = 0.3;
+/// ManiSkill2's clearance under a loaded faucet (m).
+pub const GROUND_CLEARANCE: f32 = 0.01;
 
 impl Variation {
     pub fn new(id: String, info: Option<FaucetInfo>, object: ArticulatedObject) -> Result<Variation, String> {
@@ -40,7 +63,7 @@ impl Variation {
             return Err(format!("{id}: no switch joint to turn"));
         }
         let handles = plan.switches.iter().map(|&j| handle_geometry(&plan, j)).collect();
-        Ok(Variation { id, info, object: Arc::new(object), plan: Arc::new(plan), handles })
+        Ok(Variation { id, info, object: Arc::new(object), plan: Arc::new(plan), handles, source: None })
     }
 }
 
@@ -89,29 +112,113 @@ impl FaucetSuite {
     }
     /// Every object folder under `dir` (sorted by name), each in the URDF layout.
     pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, String> {
-        let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: cannot read: {e}", dir.display()))?;
-        let mut folders: Vec<std::path::PathBuf> = entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.join(super::urdf::URDF_FILE).exists())
-            .collect();
-        folders.sort();
+        FaucetSuite::from_dir_with(dir, None)
+    }
+
+    /// The objects under `dir`; with `meta_file` (ManiSkill2's `info_*_train.json` format),
+    /// exactly the objects it lists, with its scales, offsets and semantics. Objects are sized
+    /// and placed as ManiSkill2 does (see [`ObjectSource`]).
+    pub fn from_dir_with(
+        dir: &std::path::Path,
+        meta_file: Option<&std::path::Path>,
+    ) -> Result<FaucetSuite, String> {
+        use super::urdf::{self, ObjectMeta};
+        let meta: Option<BTreeMap<String, ObjectMeta>> = match meta_file {
+            None => None,
+            Some(f) => {
+                let text =
+                    std::fs::read_to_string(f).map_err(|e| format!("{}: cannot read: {e}", f.display()))?;
+                Some(serde_json::from_str(&text).map_err(|e| {
+                    format!("{}: not a metadata file ({{\"<object id>\": {{\"scale\": .., \"offset\": [..], \"semantics\": [..]}}}}): {e}", f.display())
+                })?)
+            }
+        };
+        let folders: Vec<std::path::PathBuf> = match &meta {
+            Some(m) => {
+                let missing: Vec<&str> = m
+                    .keys()
+                    .filter(|id| urdf::urdf_path(&dir.join(id)).is_none())
+                    .map(String::as_str)
+                    .collect();
+                if !missing.is_empty() {
+                    return Err(format!(
+                        "{}: {} of the {} objects in {} have no folder with a {} or {} here: {}",
+                        dir.display(),
+                        missing.len(),
+                        m.len(),
+                        meta_file.expect("meta").display(),
+                        urdf::CVX_URDF_FILE,
+                        urdf::URDF_FILE,
+                        missing.join(", ")
+                    ));
+                }
+                m.keys().map(|id| dir.join(id)).collect()
+            }
+            None => {
+                let entries =
+                    std::fs::read_dir(dir).map_err(|e| format!("{}: cannot read: {e}", dir.display()))?;
+                let mut f: Vec<std::path::PathBuf> = entries
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| urdf::urdf_path(p).is_some())
+                    .collect();
+                f.sort();
+                f
+            }
+        };
         if folders.is_empty() {
             return Err(format!(
-                "{}: no object folders (each needs a {})",
+                "{}: no object folders (each needs a {} or {})",
                 dir.display(),
-                super::urdf::URDF_FILE
+                urdf::CVX_URDF_FILE,
+                urdf::URDF_FILE
             ));
         }
         let variations = folders
             .iter()
             .map(|f| {
-                let obj = super::urdf::load(f).map_err(|e| e.to_string())?;
-                let info = std::fs::read_to_string(f.join("info.json"))
+                let id = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let m = meta.as_ref().and_then(|m| m.get(&id));
+                let (mut obj, report) = urdf::load_with(f, m).map_err(|e| e.to_string())?;
+                let info: Option<FaucetInfo> = std::fs::read_to_string(f.join("info.json"))
                     .ok()
                     .and_then(|t| serde_json::from_str(&t).ok());
-                Variation::new(obj.name.clone(), info, obj)
+                let (scale, scale_from) = match (m.and_then(|m| m.scale), &info) {
+                    (Some(s), _) => (s, "metadata"),
+                    (None, Some(_)) => (1.0, "gsl export"),
+                    (None, None) => {
+                        let extent = super::generator::rest_extent(&obj);
+                        if !(extent.is_finite() && extent > 0.0) {
+                            return Err(format!(
+                                "{}: the object has no extent to scale ({extent} m)",
+                                f.display()
+                            ));
+                        }
+                        (LOADED_SIZE / extent, "0.3 m rule")
+                    }
+                };
+                if !(scale.is_finite() && scale > 0.0) {
+                    return Err(format!("{}: scale {scale} must be a positive number", f.display()));
+                }
+                let mut lift = 0.0;
+                if scale_from != "gsl export" {
+                    obj.scale_geometry(scale);
+                    lift = match m.and_then(|m| m.offset) {
+                        Some(o) => o[2] + GROUND_CLEARANCE,
+                        None => -super::bounds(&obj).0.z + GROUND_CLEARANCE,
+                    };
+                    obj.translate([0.0, 0.0, lift]);
+                }
+                let mut v = Variation::new(id, info, obj)?;
+                v.source = Some(ObjectSource {
+                    folder: f.clone(),
+                    report,
+                    scale,
+                    scale_from: scale_from.into(),
+                    lift,
+                });
+                Ok(v)
             })
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<_, String>>()?;
         Ok(FaucetSuite { variations })
     }
 
@@ -385,11 +492,24 @@ pub const OBS_NAMES: [&str; OBS_DIM] = [
     "progress",
 ];
 
+/// Where a switch starts and the angle it must pass, as ManiSkill2 sets them: from the lower
+/// limit to `fraction` of the range; a joint without limits (continuous) from 0 (or its finite
+/// limit) a quarter turn on.
+pub fn switch_range(lower: f32, upper: f32, fraction: f32) -> (f32, f32) {
+    if lower.is_finite() && upper.is_finite() {
+        (lower, lower + fraction * (upper - lower))
+    } else {
+        let init = if lower.is_finite() { lower } else { 0.0 };
+        (init, init + std::f32::consts::FRAC_PI_2)
+    }
+}
+
 struct Episode {
     scene: Scene,
     variation: usize,
     handle: HandleGeometry,
     target_angle: f32,
+    /// Where the target joint started.
     lower: f32,
     steps: usize,
     last_angle_diff: f32,
@@ -613,7 +733,7 @@ impl Env for TurnFaucet {
             }
         };
         let jp = &var.plan.joints[handle.joint];
-        let target_angle = jp.lower + c.target_fraction * (jp.upper - jp.lower);
+        let (init_angle, target_angle) = switch_range(jp.lower, jp.upper, c.target_fraction);
         let object_top = var
             .plan
             .bodies
@@ -630,9 +750,9 @@ impl Env for TurnFaucet {
             variation,
             handle,
             target_angle,
-            lower: jp.lower,
+            lower: init_angle,
             steps: 0,
-            last_angle_diff: target_angle - jp.lower,
+            last_angle_diff: target_angle - init_angle,
             succeeded: false,
             start_axis,
             start_link_pos,

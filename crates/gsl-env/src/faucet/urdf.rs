@@ -3,7 +3,8 @@
 //! naming the switch links (`<link> hinge switch`). Collision comes from URDF primitives where
 //! given, from the convex decomposition of mesh collisions otherwise.
 //!
-//! The writer is ours (plain text, byte-for-byte deterministic); the reader is urdf-rs.
+//! The writer is ours (plain text, byte-for-byte deterministic); the reader is
+//! [`crate::urdf_xml`].
 
 use super::spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape, TriMesh};
 use std::collections::{BTreeMap, BTreeSet};
@@ -12,26 +13,32 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 pub const URDF_FILE: &str = "mobility.urdf";
+/// The convex-decomposed variant PartNet-Mobility ships beside it (preferred when present).
+pub const CVX_URDF_FILE: &str = "mobility_cvx.urdf";
 pub const SEMANTICS_FILE: &str = "semantics.txt";
 pub const MESH_DIR: &str = "textured_objs";
 
 #[derive(Debug, Error)]
 pub enum LoadError {
     #[error("{path}: cannot read: {error}")]
-    Io { path: PathBuf, error: std::io::Error },
+    Io { path: PathBuf, error: String },
+    #[error("{path}: {message}")]
+    Semantics { path: PathBuf, message: String },
+    #[error("{path}: link '{link}': mesh '{mesh}' is outside the object's folder (absolute, or through '..' or a link): refused")]
+    MeshOutside { path: PathBuf, link: String, mesh: String },
     #[error("{path}: not a valid URDF: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{path}: link '{link}': mesh '{mesh}' not found ({error})")]
     MissingMesh { path: PathBuf, link: String, mesh: String, error: String },
     #[error("{path}: link '{link}': mesh '{mesh}': {message}")]
     BadMesh { path: PathBuf, link: String, mesh: String, message: String },
-    #[error("{path}: joint '{joint}' has no limits (continuous or missing <limit>); a switch needs a range to turn through")]
+    #[error("{path}: joint '{joint}' is a revolute switch with no range (missing <limit>, or lower = upper); a switch needs a range to turn through (or type continuous)")]
     NoLimits { path: PathBuf, joint: String },
     #[error("{path}: joint '{joint}': limits [{lower}, {upper}] are not a finite range with lower < upper")]
     BadLimits { path: PathBuf, joint: String, lower: f64, upper: f64 },
     #[error("{path}: joint '{joint}': axis {axis:?} is not a finite non-zero vector")]
     BadAxis { path: PathBuf, joint: String, axis: [f64; 3] },
-    #[error("{path}: joint '{joint}' is of type {kind}; only revolute and fixed joints are supported")]
+    #[error("{path}: joint '{joint}' is of type {kind}; revolute, continuous, prismatic and fixed joints are supported")]
     UnsupportedJoint { path: PathBuf, joint: String, kind: String },
     #[error("{path}: joint '{joint}' refers to unknown link '{link}'")]
     UnknownLink { path: PathBuf, joint: String, link: String },
@@ -56,7 +63,7 @@ fn geometry_xml(g: &Geometry) -> String {
             format!("<cylinder radius=\"{radius}\" length=\"{length}\"/>")
         }
         Geometry::Sphere { radius } => format!("<sphere radius=\"{radius}\"/>"),
-        Geometry::Mesh { filename, scale } => {
+        Geometry::Mesh { filename, scale } | Geometry::ConvexMesh { filename, scale } => {
             format!("<mesh filename=\"{filename}\" scale=\"{}\"/>", fmt3(*scale))
         }
     }
@@ -105,15 +112,11 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
         let _ = writeln!(urdf, "  </link>");
     }
     for j in &obj.joints {
-        let kind = match j.kind {
-            JointKind::Fixed => "fixed",
-            JointKind::Revolute { .. } => "revolute",
-        };
-        let _ = writeln!(urdf, "  <joint name=\"{}\" type=\"{kind}\">", j.name);
+        let _ = writeln!(urdf, "  <joint name=\"{}\" type=\"{}\">", j.name, j.kind.name());
         let _ = writeln!(urdf, "    {}", origin_xml(&j.origin));
         let _ = writeln!(urdf, "    <parent link=\"{}\"/>\n    <child link=\"{}\"/>", j.parent, j.child);
         let _ = writeln!(urdf, "    <axis xyz=\"{}\"/>", fmt3(j.axis));
-        if let JointKind::Revolute { lower, upper } = j.kind {
+        if let JointKind::Revolute { lower, upper } | JointKind::Prismatic { lower, upper } = j.kind {
             let _ = writeln!(
                 urdf,
                 "    <limit lower=\"{lower}\" upper=\"{upper}\" effort=\"10\" velocity=\"10\"/>"
@@ -134,7 +137,8 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
         let parent_joint = obj.joints.iter().find(|j| j.child == link.name);
         let line = match parent_joint {
             Some(j) if obj.switches.contains(&j.name) => "hinge switch",
-            Some(j) if matches!(j.kind, JointKind::Revolute { .. }) => "hinge spout",
+            Some(j) if j.kind.turns() => "hinge spout",
+            Some(j) if matches!(j.kind, JointKind::Prismatic { .. }) => "slider part",
             _ => "static body",
         };
         let _ = writeln!(semantics, "{} {line}", link.name);
@@ -158,20 +162,131 @@ pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
     Ok(root)
 }
 
+/// The object's URDF in `dir`: `mobility_cvx.urdf` (convex collision parts, what ManiSkill2
+/// loads) when present, else `mobility.urdf`. None if neither exists.
+pub fn urdf_path(dir: &Path) -> Option<PathBuf> {
+    [CVX_URDF_FILE, URDF_FILE].iter().map(|f| dir.join(f)).find(|p| p.is_file())
+}
+
+/// Largest mesh or URDF file read (a bigger one is refused, not read until memory runs out).
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Reads a text file that must be a regular file of at most [`MAX_FILE_BYTES`].
+fn read_text(path: &Path) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(format!("{} bytes, more than the {} MiB allowed", meta.len(), MAX_FILE_BYTES >> 20));
+    }
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+}
+
+/// Per-object metadata in ManiSkill2's format (`mani_skill2/assets/partnet_mobility/meta/
+/// info_faucet_train.json`: `{"5002": {"scale": .., "offset": [..], "semantics": [[link, kind,
+/// label], ..], "bbox": ..}, ..}`); every field optional.
+#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
+pub struct ObjectMeta {
+    #[serde(default)]
+    pub scale: Option<f32>,
+    #[serde(default)]
+    pub offset: Option<[f32; 3]>,
+    #[serde(default)]
+    pub semantics: Option<Vec<[String; 3]>>,
+}
+
+/// Where a loaded object's switches and size came from, and what it is made of: what
+/// `gsl env info` shows.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct LoadReport {
+    /// The URDF file read (`mobility_cvx.urdf` or `mobility.urdf`).
+    pub urdf: String,
+    /// "metadata", "semantics.txt" or "every revolute joint".
+    pub switches_from: String,
+    /// Switch links that slide (pull-out stems): not turnable, left out.
+    pub prismatic_switches: Vec<String>,
+    pub mesh_files: usize,
+    pub mesh_vertices: usize,
+}
+
 /// Loads an object folder in the layout above.
 pub fn load(dir: &Path) -> Result<ArticulatedObject, LoadError> {
-    let urdf_path = dir.join(URDF_FILE);
-    let urdf = std::fs::read_to_string(&urdf_path)
-        .map_err(|error| LoadError::Io { path: urdf_path.clone(), error })?;
-    let semantics = std::fs::read_to_string(dir.join(SEMANTICS_FILE)).ok();
+    load_with(dir, None).map(|(o, _)| o)
+}
+
+/// Loads an object folder; `meta` (from a metadata file) overrides `semantics.txt`.
+pub fn load_with(
+    dir: &Path,
+    meta: Option<&ObjectMeta>,
+) -> Result<(ArticulatedObject, LoadReport), LoadError> {
+    let urdf_path = urdf_path(dir).unwrap_or_else(|| dir.join(URDF_FILE));
+    let io = |path: &Path, error: String| LoadError::Io { path: path.to_path_buf(), error };
+    let urdf = read_text(&urdf_path).map_err(|e| io(&urdf_path, e))?;
+    let semantics_path = dir.join(SEMANTICS_FILE);
+    let (semantics, switches_from) = match meta.and_then(|m| m.semantics.clone()) {
+        Some(entries) => (Some(entries), "metadata"),
+        None if semantics_path.exists() => {
+            let text = read_text(&semantics_path).map_err(|e| io(&semantics_path, e))?;
+            (Some(parse_semantics(&text, &semantics_path)?), SEMANTICS_FILE)
+        }
+        None => (None, "every revolute joint"),
+    };
     let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "object".into());
-    parse(&name, &urdf, semantics.as_deref(), &urdf_path, |file| {
-        std::fs::read_to_string(dir.join(file)).map_err(|e| e.to_string())
-    })
+    let root = std::fs::canonicalize(dir).map_err(|e| io(dir, e.to_string()))?;
+    let mut report = LoadReport {
+        urdf: urdf_path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+        switches_from: switches_from.into(),
+        ..Default::default()
+    };
+    let obj = parse_with(&name, &urdf, semantics.as_deref(), &urdf_path, &mut report, |file| {
+        // Mesh paths are relative to the URDF and stay inside the object's folder (symlinks
+        // resolved): a file elsewhere is refused, not read.
+        let rel = Path::new(file);
+        if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            return Err(MeshError::Outside);
+        }
+        let full = std::fs::canonicalize(dir.join(rel)).map_err(|e| MeshError::Read(e.to_string()))?;
+        if !full.starts_with(&root) {
+            return Err(MeshError::Outside);
+        }
+        read_text(&full).map_err(MeshError::Read)
+    })?;
+    Ok((obj, report))
+}
+
+/// Why a mesh file could not be had.
+#[derive(Debug)]
+pub enum MeshError {
+    /// The path leaves the object's folder.
+    Outside,
+    Read(String),
+}
+
+/// `semantics.txt`: one line per link, `<link> <joint kind> <label>`.
+fn parse_semantics(text: &str, path: &Path) -> Result<Vec<[String; 3]>, LoadError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            [] => {}
+            [link, kind, label, ..] => out.push([link.to_string(), kind.to_string(), label.to_string()]),
+            _ => {
+                return Err(LoadError::Semantics {
+                    path: path.to_path_buf(),
+                    message: format!("line {}: expected '<link> <joint kind> <label>', got '{line}'", i + 1),
+                })
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Parses URDF text; `read_mesh` fetches a mesh file's text by its URDF filename. Used for
-/// folders on disk and for the built-in suite's in-memory files alike.
+/// folders on disk and for the built-in suite's in-memory files alike. `semantics`: the
+/// `semantics.txt` text (its `switch` links are the switches; without it every revolute joint
+/// is one).
 pub fn parse(
     name: &str,
     urdf: &str,
@@ -179,14 +294,31 @@ pub fn parse(
     path: &Path,
     read_mesh: impl Fn(&str) -> Result<String, String>,
 ) -> Result<ArticulatedObject, LoadError> {
+    let entries = semantics.map(|t| parse_semantics(t, &path.with_file_name(SEMANTICS_FILE))).transpose()?;
+    parse_with(name, urdf, entries.as_deref(), path, &mut LoadReport::default(), |f| {
+        read_mesh(f).map_err(MeshError::Read)
+    })
+}
+
+fn parse_with(
+    name: &str,
+    urdf: &str,
+    semantics: Option<&[[String; 3]]>,
+    path: &Path,
+    report: &mut LoadReport,
+    read_mesh: impl Fn(&str) -> Result<String, MeshError>,
+) -> Result<ArticulatedObject, LoadError> {
+    use crate::urdf_xml::{self, JointType};
     let p = || path.to_path_buf();
-    let robot = urdf_rs::read_from_string(urdf)
-        .map_err(|e| LoadError::Parse { path: p(), message: e.to_string() })?;
+    let robot = urdf_xml::read(urdf).map_err(|e| LoadError::Parse { path: p(), message: e.to_string() })?;
+    // Convex-decomposed files keep one convex piece per part of each collision mesh.
+    let convex_parts = path.file_name().is_some_and(|f| f == CVX_URDF_FILE);
     let mut meshes = BTreeMap::new();
-    let pose = |o: &urdf_rs::Pose| Origin { xyz: o.xyz.0.map(|v| v as f32), rpy: o.rpy.0.map(|v| v as f32) };
+    let mut read_files = BTreeSet::new();
+    let pose = |o: &urdf_xml::Pose| Origin { xyz: o.xyz.map(|v| v as f32), rpy: o.rpy.map(|v| v as f32) };
     let mut links = Vec::new();
     for l in &robot.links {
-        let mut convert = |origin: &urdf_rs::Pose, g: &urdf_rs::Geometry| -> Result<Shape, LoadError> {
+        let mut convert = |e: &urdf_xml::Element, collision: bool| -> Result<Vec<Shape>, LoadError> {
             let bad = |message: String| LoadError::BadShape { path: p(), link: l.name.clone(), message };
             let positive = |v: f64, what: &str| {
                 if v.is_finite() && v > 0.0 {
@@ -195,54 +327,79 @@ pub fn parse(
                     Err(bad(format!("{what} {v} must be positive")))
                 }
             };
-            let geometry = match g {
-                urdf_rs::Geometry::Box { size } => Geometry::Box {
+            let origin = pose(&e.origin);
+            let one = |geometry| Ok(vec![Shape { origin, geometry }]);
+            match &e.geometry {
+                urdf_xml::Geometry::Box { size } => one(Geometry::Box {
                     size: [
-                        positive(size.0[0], "box size")?,
-                        positive(size.0[1], "box size")?,
-                        positive(size.0[2], "box size")?,
+                        positive(size[0], "box size")?,
+                        positive(size[1], "box size")?,
+                        positive(size[2], "box size")?,
                     ],
-                },
-                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                }),
+                urdf_xml::Geometry::Cylinder { radius, length } => one(Geometry::Cylinder {
                     radius: positive(*radius, "cylinder radius")?,
                     length: positive(*length, "cylinder length")?,
-                },
-                urdf_rs::Geometry::Sphere { radius } => {
-                    Geometry::Sphere { radius: positive(*radius, "sphere radius")? }
+                }),
+                urdf_xml::Geometry::Sphere { radius } => {
+                    one(Geometry::Sphere { radius: positive(*radius, "sphere radius")? })
                 }
-                urdf_rs::Geometry::Capsule { .. } => {
-                    return Err(bad("capsule geometry is not supported".into()))
-                }
-                urdf_rs::Geometry::Mesh { filename, scale } => {
+                urdf_xml::Geometry::Capsule { .. } => Err(bad("capsule geometry is not supported".into())),
+                urdf_xml::Geometry::Mesh { filename, scale } => {
                     let file = filename.trim_start_matches("package://").to_string();
-                    if !meshes.contains_key(&file) {
-                        let text = read_mesh(&file).map_err(|error| LoadError::MissingMesh {
+                    let scale = scale.unwrap_or([1.0; 3]).map(|v| v as f32);
+                    if scale.iter().any(|&v| !(v.is_finite() && v != 0.0)) {
+                        return Err(bad(format!(
+                            "mesh '{file}': scale {scale:?} must be finite and non-zero"
+                        )));
+                    }
+                    read_files.insert(file.clone());
+                    let text = read_mesh(&file).map_err(|e| match e {
+                        MeshError::Outside => {
+                            LoadError::MeshOutside { path: p(), link: l.name.clone(), mesh: file.clone() }
+                        }
+                        MeshError::Read(error) => LoadError::MissingMesh {
                             path: p(),
                             link: l.name.clone(),
                             mesh: file.clone(),
                             error,
-                        })?;
-                        let mesh = TriMesh::from_obj(&text).map_err(|message| LoadError::BadMesh {
-                            path: p(),
-                            link: l.name.clone(),
-                            mesh: file.clone(),
-                            message,
-                        })?;
-                        meshes.insert(file.clone(), mesh);
+                        },
+                    })?;
+                    let bad_mesh = |message: String| LoadError::BadMesh {
+                        path: p(),
+                        link: l.name.clone(),
+                        mesh: file.clone(),
+                        message,
+                    };
+                    if !(collision && convex_parts) {
+                        if !meshes.contains_key(&file) {
+                            let mesh = TriMesh::from_obj(&text).map_err(bad_mesh)?;
+                            meshes.insert(file.clone(), mesh);
+                        }
+                        return one(Geometry::Mesh { filename: file, scale });
                     }
-                    let scale = scale.as_ref().map_or([1.0; 3], |s| s.0.map(|v| v as f32));
-                    Geometry::Mesh { filename: file, scale }
+                    // One convex piece per part: each part is its own mesh entry.
+                    let parts = TriMesh::obj_parts(&text).map_err(bad_mesh)?;
+                    let mut shapes = Vec::new();
+                    let stem = file.strip_suffix(".obj").unwrap_or(&file);
+                    for (k, part) in parts.into_iter().enumerate() {
+                        let key = format!("{stem}.part{k}.obj");
+                        meshes.entry(key.clone()).or_insert(part);
+                        shapes
+                            .push(Shape { origin, geometry: Geometry::ConvexMesh { filename: key, scale } });
+                    }
+                    Ok(shapes)
                 }
-            };
-            let origin = pose(origin);
-            if origin.xyz.iter().chain(&origin.rpy).any(|v| !v.is_finite()) {
-                return Err(bad("origin is not finite".into()));
             }
-            Ok(Shape { origin, geometry })
         };
-        let visual = l.visual.iter().map(|v| convert(&v.origin, &v.geometry)).collect::<Result<_, _>>()?;
-        let collision =
-            l.collision.iter().map(|c| convert(&c.origin, &c.geometry)).collect::<Result<Vec<_>, _>>()?;
+        let mut visual = Vec::new();
+        for e in &l.visuals {
+            visual.extend(convert(e, false)?);
+        }
+        let mut collision = Vec::new();
+        for e in &l.collisions {
+            collision.extend(convert(e, true)?);
+        }
         links.push(Link { name: l.name.clone(), collision, visual });
     }
     // A link with a visual mesh but no collision collides as its meshes' convex decomposition.
@@ -252,49 +409,53 @@ pub fn parse(
                 link.visual.iter().filter(|s| matches!(s.geometry, Geometry::Mesh { .. })).cloned().collect();
         }
     }
+    report.mesh_files = read_files.len();
+    report.mesh_vertices = meshes.values().map(|m: &TriMesh| m.vertices.len()).sum();
     let names: BTreeSet<&str> = links.iter().map(|l| l.name.as_str()).collect();
     let mut joints = Vec::new();
     for j in &robot.joints {
-        for link in [&j.parent.link, &j.child.link] {
+        for link in [&j.parent, &j.child] {
             if !names.contains(link.as_str()) {
                 return Err(LoadError::UnknownLink { path: p(), joint: j.name.clone(), link: link.clone() });
             }
         }
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Fixed => JointKind::Fixed,
-            urdf_rs::JointType::Revolute => {
-                let (lower, upper) = (j.limit.lower, j.limit.upper);
-                if lower == 0.0 && upper == 0.0 || lower.is_infinite() && upper.is_infinite() {
-                    return Err(LoadError::NoLimits { path: p(), joint: j.name.clone() });
-                }
-                if !(lower.is_finite() && upper.is_finite() && lower < upper) {
-                    return Err(LoadError::BadLimits { path: p(), joint: j.name.clone(), lower, upper });
-                }
-                JointKind::Revolute { lower: lower as f32, upper: upper as f32 }
+        let range = || -> Result<(f32, f32), LoadError> {
+            let (lower, upper) = j.limit.unwrap_or((0.0, 0.0));
+            if lower > upper {
+                return Err(LoadError::BadLimits { path: p(), joint: j.name.clone(), lower, upper });
             }
-            urdf_rs::JointType::Continuous => {
-                return Err(LoadError::NoLimits { path: p(), joint: j.name.clone() })
+            Ok((lower as f32, upper as f32))
+        };
+        let kind = match j.kind {
+            JointType::Fixed => JointKind::Fixed,
+            JointType::Revolute => {
+                let (lower, upper) = range()?;
+                JointKind::Revolute { lower, upper }
             }
-            ref other => {
+            JointType::Continuous => JointKind::Continuous,
+            JointType::Prismatic => {
+                let (lower, upper) = range()?;
+                JointKind::Prismatic { lower, upper }
+            }
+            other => {
                 return Err(LoadError::UnsupportedJoint {
                     path: p(),
                     joint: j.name.clone(),
-                    kind: format!("{other:?}").to_lowercase(),
+                    kind: other.name().into(),
                 })
             }
         };
-        let axis = j.axis.xyz.0;
+        let axis = j.axis;
         let norm = axis.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !norm.is_finite() || norm < 1e-9 {
             return Err(LoadError::BadAxis { path: p(), joint: j.name.clone(), axis });
         }
-        let (damping, friction) =
-            j.dynamics.as_ref().map_or((0.0, 0.0), |d| (d.damping as f32, d.friction as f32));
+        let (damping, friction) = j.dynamics.map_or((0.0, 0.0), |(d, f)| (d as f32, f as f32));
         joints.push(Joint {
             name: j.name.clone(),
             kind,
-            parent: j.parent.link.clone(),
-            child: j.child.link.clone(),
+            parent: j.parent.clone(),
+            child: j.child.clone(),
             origin: pose(&j.origin),
             // Renormalise only what is not already unit length, so files round-trip exactly.
             axis: if (norm - 1.0).abs() < 1e-6 {
@@ -324,20 +485,60 @@ pub fn parse(
             message: format!("expected one root link, found {roots:?}"),
         });
     }
-    let switch_links: Option<BTreeSet<String>> = semantics.map(|s| {
-        s.lines()
-            .filter(|l| l.split_whitespace().nth(2) == Some("switch"))
-            .filter_map(|l| l.split_whitespace().next().map(str::to_string))
-            .collect()
-    });
-    let switches: Vec<String> = joints
-        .iter()
-        .filter(|j| matches!(j.kind, JointKind::Revolute { .. }))
-        .filter(|j| switch_links.as_ref().is_none_or(|s| s.contains(&j.child)))
-        .map(|j| j.name.clone())
-        .collect();
+    let switches = match semantics {
+        None => {
+            // No semantics: every revolute joint with a range is a switch.
+            joints
+                .iter()
+                .filter(|j| matches!(j.kind, JointKind::Revolute { lower, upper } if upper > lower))
+                .map(|j| j.name.clone())
+                .collect()
+        }
+        Some(entries) => {
+            let sem_err =
+                |message: String| LoadError::Semantics { path: path.with_file_name(SEMANTICS_FILE), message };
+            let labelled: Vec<&str> =
+                entries.iter().filter(|e| e[2] == "switch").map(|e| e[0].as_str()).collect();
+            if labelled.is_empty() {
+                return Err(sem_err("no link is labelled 'switch'".into()));
+            }
+            let mut switches = Vec::new();
+            for link in labelled {
+                if !names.contains(link) {
+                    return Err(sem_err(format!("switch link '{link}' is not a link of the URDF")));
+                }
+                let Some(j) = joints.iter().find(|j| j.child == link) else {
+                    return Err(sem_err(format!("switch link '{link}' has no joint (it is the root)")));
+                };
+                match j.kind {
+                    JointKind::Revolute { lower, upper } if upper <= lower => {
+                        return Err(LoadError::NoLimits { path: p(), joint: j.name.clone() })
+                    }
+                    JointKind::Revolute { .. } | JointKind::Continuous => switches.push(j.name.clone()),
+                    JointKind::Prismatic { .. } => report.prismatic_switches.push(link.to_string()),
+                    JointKind::Fixed => {
+                        return Err(sem_err(format!(
+                            "switch link '{link}' hangs on fixed joint '{}'",
+                            j.name
+                        )))
+                    }
+                }
+            }
+            if switches.is_empty() {
+                return Err(sem_err(format!(
+                    "every switch slides ({}): pull-out stems are not supported, and no switch turns",
+                    report.prismatic_switches.join(", ")
+                )));
+            }
+            switches
+        }
+    };
     if switches.is_empty() {
-        return Err(LoadError::Structure { path: p(), message: "no revolute switch joint to turn".into() });
+        return Err(LoadError::Structure {
+            path: p(),
+            message: "no revolute joint with a range to turn (and no semantics.txt naming the switches)"
+                .into(),
+        });
     }
     let obj = ArticulatedObject { name: name.to_string(), links, joints, switches, meshes };
     if obj.link_poses(|_| 0.0).len() != obj.links.len() {

@@ -80,10 +80,10 @@ pub const HAND: usize = 8;
 pub const LEFT_FINGER: usize = 9;
 pub const RIGHT_FINGER: usize = 10;
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [r, pi, y] = p.rpy.0;
+fn pose(p: &crate::urdf_xml::Pose) -> Isometry3<f64> {
+    let [r, pi, y] = p.rpy;
     Isometry3::from_parts(
-        Translation3::from(Vector3::from(p.xyz.0)),
+        Translation3::from(Vector3::from(p.xyz)),
         UnitQuaternion::from_euler_angles(r, pi, y),
     )
 }
@@ -102,25 +102,25 @@ impl PandaModel {
     }
 
     fn parse(text: &str) -> Result<PandaModel, String> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| e.to_string())?;
+        use crate::urdf_xml::{self, Geometry, JointType};
+        let robot = urdf_xml::read(text).map_err(|e| e.to_string())?;
         let joint = |name: &str| {
             robot.joints.iter().find(|j| j.name == name).ok_or_else(|| format!("no joint {name}"))
         };
         let link = |name: &str| -> Result<LinkModel, String> {
             let l = robot.links.iter().find(|l| l.name == name).ok_or_else(|| format!("no link {name}"))?;
-            let i = &l.inertial.inertia;
+            let li = l.inertial.clone().unwrap_or_default();
+            let [ixx, ixy, ixz, iyy, iyz, izz] = li.inertia;
             let inertial = Inertial {
-                mass: l.inertial.mass.value,
-                com: pose(&l.inertial.origin),
-                inertia: [[i.ixx, i.ixy, i.ixz], [i.ixy, i.iyy, i.iyz], [i.ixz, i.iyz, i.izz]],
+                mass: li.mass,
+                com: pose(&li.origin),
+                inertia: [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]],
             };
             let mut collision = Vec::new();
-            for c in &l.collision {
+            for c in &l.collisions {
                 let shape = match &c.geometry {
-                    urdf_rs::Geometry::Box { size } => {
-                        CollisionShape::Cuboid(size.0.map(|s| (s / 2.0) as f32))
-                    }
-                    urdf_rs::Geometry::Mesh { filename, .. } => {
+                    Geometry::Box { size } => CollisionShape::Cuboid(size.map(|s| (s / 2.0) as f32)),
+                    Geometry::Mesh { filename, .. } => {
                         let file = filename.rsplit('/').next().unwrap_or(filename);
                         let bytes = MESHES
                             .iter()
@@ -140,10 +140,10 @@ impl PandaModel {
             Ok(JointModel {
                 name: name.into(),
                 origin: pose(&j.origin),
-                axis: Unit::new_normalize(Vector3::from(j.axis.xyz.0)),
-                lower: j.limit.lower,
-                upper: j.limit.upper,
-                prismatic: j.joint_type == urdf_rs::JointType::Prismatic,
+                axis: Unit::new_normalize(Vector3::from(j.axis)),
+                lower: j.limit.map_or(0.0, |l| l.0),
+                upper: j.limit.map_or(0.0, |l| l.1),
+                prismatic: j.kind == JointType::Prismatic,
             })
         };
         let mut links = vec![link("panda_link0")?];
