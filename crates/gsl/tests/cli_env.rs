@@ -100,3 +100,48 @@ fn spec_describes_each_agents_spaces_and_rejects_invalid_combinations() {
     let msg = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success() && msg.contains("panda") && msg.contains("fingertip"), "{msg}");
 }
+
+#[test]
+fn real_style_object_folders_are_described_rolled_out_and_encoded() {
+    let fixture =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../gsl-env/tests/fixtures/partnet-style");
+    let f = fixture.to_str().unwrap();
+    let info = gsl(&["env", "--objects", f, "info", "8002"]);
+    assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
+    let text = String::from_utf8_lossy(&info.stdout);
+    for needle in [
+        "mobility_cvx.urdf",
+        "0.3 m rule",
+        "switches from semantics.txt: joint_0",
+        "left out",
+        "link_2",
+        "prismatic",
+    ] {
+        assert!(text.contains(needle), "{text} should mention {needle:?}");
+    }
+    let rollout = json(gsl(&[
+        "env",
+        "--objects",
+        f,
+        "--agent",
+        "fingertip",
+        "rollout",
+        "8001",
+        "--episodes",
+        "4",
+        "--json",
+    ]));
+    assert!(rollout["success_rate"].as_f64().unwrap() >= 0.75, "{rollout}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.npy");
+    let o = gsl(&["features", "--objects", f, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(dir.path().join("f.ids.csv")).unwrap().lines().count(), 3);
+    // Metadata picks the objects and their switches.
+    let meta = dir.path().join("info_faucet_train.json");
+    std::fs::write(&meta, r#"{"8001": {"semantics": [["link_1", "hinge", "switch"]]}}"#).unwrap();
+    let list =
+        json(gsl(&["env", "--objects", f, "--objects-meta", meta.to_str().unwrap(), "list", "--json"]));
+    assert_eq!(list.as_array().unwrap().len(), 1);
+    assert_eq!(list[0]["switches"], serde_json::json!(["joint_1"]));
+}

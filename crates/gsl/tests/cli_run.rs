@@ -204,3 +204,33 @@ fn an_experiment_shares_one_generalist_and_tabulates_every_arm() {
     ok(gsl().args(["experiment", "--run-dir", p(&exp), "--quiet"]).output().unwrap());
     assert_eq!(std::fs::read_to_string(exp.join("experiment.md")).unwrap(), table);
 }
+
+/// The hand-written PartNet-Mobility-style folders (two faucets) of the env crate's tests.
+fn partnet_fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../gsl-env/tests/fixtures/partnet-style")
+}
+
+#[test]
+fn a_run_on_real_style_object_folders_goes_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture = partnet_fixture();
+    let cfg = dir.path().join("objects.toml");
+    let tiny = TINY.replace("[suite]\nsize = 4", &format!("[suite]\nobjects = {:?}", p(&fixture)));
+    std::fs::write(&cfg, &tiny).unwrap();
+    let run = dir.path().join("run");
+    ok(gsl().args(run_args(&cfg, &run)).output().unwrap());
+    let summary: Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        (summary["selected"].as_u64(), summary["generalist"]["count"].as_u64()),
+        (Some(2), Some(2)),
+        "{summary}"
+    );
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(report.contains("8001") && report.contains("8002"), "{report}");
+
+    // Two objects cannot feed three specialists: said before anything is written.
+    std::fs::write(&cfg, tiny.replace("k = 2", "k = 3")).unwrap();
+    let run2 = dir.path().join("run2");
+    err(gsl().args(run_args(&cfg, &run2)).output().unwrap(), &["has 2 objects", "k = 3"]);
+    assert!(!run2.exists());
+}

@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::expert::Expert;
-use gsl_env::faucet::generator::{DEFAULT_SUITE_SEED, DEFAULT_SUITE_SIZE};
+use gsl_env::faucet::generator::{self, DEFAULT_SUITE_SEED, DEFAULT_SUITE_SIZE};
 use gsl_env::faucet::{urdf, FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::Env;
 use rand::{Rng, SeedableRng};
@@ -16,6 +16,10 @@ pub struct SuiteArgs {
     /// Object folders in the URDF layout (`DIR/<id>/mobility.urdf`) instead of the built-in suite.
     #[arg(long, value_name = "DIR", global = true)]
     pub objects: Option<PathBuf>,
+    /// ManiSkill2-style metadata for --objects (e.g. its `info_faucet_train.json`): which
+    /// objects, their scale, offset and switches.
+    #[arg(long, value_name = "FILE", global = true, requires = "objects")]
+    pub objects_meta: Option<PathBuf>,
     /// Number of generated faucets.
     #[arg(long, default_value_t = DEFAULT_SUITE_SIZE, global = true)]
     pub suite_size: usize,
@@ -27,7 +31,9 @@ pub struct SuiteArgs {
 impl SuiteArgs {
     pub fn load(&self) -> Result<FaucetSuite> {
         match &self.objects {
-            Some(dir) => FaucetSuite::from_dir(dir).map_err(anyhow::Error::msg),
+            Some(dir) => {
+                FaucetSuite::from_dir_with(dir, self.objects_meta.as_deref()).map_err(anyhow::Error::msg)
+            }
             None => {
                 if self.suite_size == 0 {
                     bail!("--suite-size must be at least 1");
@@ -148,6 +154,8 @@ struct ListRow {
     family: Option<String>,
     num_handles: usize,
     size: Option<f32>,
+    /// The switch joints' names.
+    switches: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -231,7 +239,9 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     id: v.id.clone(),
                     family: v.info.as_ref().map(|i| i.family.name().to_string()),
                     num_handles: v.handles.len(),
-                    size: v.info.as_ref().map(|i| i.size),
+                    // Loaded objects: the largest side of the bounding box, as they are simulated.
+                    size: Some(v.info.as_ref().map_or_else(|| generator::rest_extent(&v.object), |i| i.size)),
+                    switches: v.object.switches.clone(),
                 })
                 .collect();
             if *json {
@@ -272,6 +282,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 "params": v.info.as_ref().map(|i| &i.params),
                 "links": v.object.links.iter().map(|l| &l.name).collect::<Vec<_>>(),
                 "joints": joints,
+                "source": v.source,
             });
             if *json {
                 println!("{}", serde_json::to_string_pretty(&value)?);
@@ -282,6 +293,25 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     value["family"].as_str().unwrap_or("-"),
                     v.handles.len()
                 );
+                if let Some(src) = &v.source {
+                    let r = &src.report;
+                    println!("folder {}  ({})", src.folder.display(), r.urdf);
+                    println!(
+                        "scale {:.4} ({}), raised {:.3} m; size {:.3} m",
+                        src.scale,
+                        src.scale_from,
+                        src.lift,
+                        generator::rest_extent(&v.object)
+                    );
+                    println!("switches from {}: {}", r.switches_from, v.object.switches.join(", "));
+                    if !r.prismatic_switches.is_empty() {
+                        println!(
+                            "sliding switches left out (not turnable): {}",
+                            r.prismatic_switches.join(", ")
+                        );
+                    }
+                    println!("meshes: {} files, {} vertices", r.mesh_files, r.mesh_vertices);
+                }
                 if let Some(info) = &v.info {
                     println!("size {:.3} m", info.size);
                     for (k, val) in &info.params {
@@ -290,9 +320,22 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 }
                 for j in &v.object.joints {
                     let sw = if v.object.switches.contains(&j.name) { " (switch)" } else { "" };
+                    let range = match j.kind {
+                        gsl_env::faucet::JointKind::Revolute { lower, upper }
+                        | gsl_env::faucet::JointKind::Prismatic { lower, upper } => {
+                            format!(" [{lower:.3}, {upper:.3}]")
+                        }
+                        _ => String::new(),
+                    };
                     println!(
-                        "joint {}{sw}: {:?} axis {:?} damping {:.4} friction {:.4}",
-                        j.name, j.kind, j.axis, j.damping, j.friction
+                        "joint {}{sw}: {}{range} {} -> {} axis {:?} damping {:.4} friction {:.4}",
+                        j.name,
+                        j.kind.name(),
+                        j.parent,
+                        j.child,
+                        j.axis,
+                        j.damping,
+                        j.friction
                     );
                 }
             }

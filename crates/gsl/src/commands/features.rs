@@ -67,7 +67,7 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
     for p in entries {
         let name = p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
         if p.is_dir() {
-            if p.join(gsl_env::faucet::urdf::URDF_FILE).exists() {
+            if gsl_env::faucet::urdf::urdf_path(&p).is_some() {
                 let obj = gsl_env::faucet::urdf::load(&p)?;
                 out.push((name, Geometry::Surface(object_surface(&obj))));
             }
@@ -137,7 +137,10 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
     let objects = match (&args.suite, &args.objects.objects) {
         (Some(_), Some(_)) => bail!("give either --suite faucet or --objects DIR, not both"),
         (None, None) => bail!("give --suite faucet or --objects DIR"),
-        (Some(SuiteName::Faucet), None) => {
+        // The built-in suite, or (with metadata) exactly the objects the pipeline would run on.
+        (Some(SuiteName::Faucet), None) | (None, Some(_))
+            if args.suite.is_some() || args.objects.objects_meta.is_some() =>
+        {
             let suite = args.objects.load()?;
             suite
                 .variations
@@ -145,7 +148,8 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
                 .map(|v| (v.id.clone(), Geometry::Surface(object_surface(&v.object))))
                 .collect()
         }
-        (None, Some(dir)) => objects_in(dir)?,
+        (_, Some(dir)) => objects_in(dir)?,
+        (Some(_), None) => unreachable!("the built-in suite is answered above"),
     };
     let feats = compute(&objects, args.encoder, args.weights.as_deref(), args.points, args.seed)?;
     let (n, d) = (feats.len(), feats[0].len());

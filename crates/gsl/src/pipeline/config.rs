@@ -48,6 +48,9 @@ pub struct SuiteConfig {
     pub seed: u64,
     /// A folder of objects in the URDF layout instead of the generated suite ("" = generated).
     pub objects: PathBuf,
+    /// ManiSkill2-style metadata for `objects` (`info_faucet_train.json`: which objects, their
+    /// scale, offset and switches; "" = none).
+    pub objects_meta: PathBuf,
 }
 
 impl SuiteConfig {
@@ -56,7 +59,8 @@ impl SuiteConfig {
         if self.objects.as_os_str().is_empty() {
             FaucetSuite::builtin(self.size, self.seed)
         } else {
-            FaucetSuite::from_dir(&self.objects)
+            let meta = (!self.objects_meta.as_os_str().is_empty()).then_some(self.objects_meta.as_path());
+            FaucetSuite::from_dir_with(&self.objects, meta)
         }
         .map_err(anyhow::Error::msg)
     }
@@ -64,7 +68,7 @@ impl SuiteConfig {
 
 impl Default for SuiteConfig {
     fn default() -> Self {
-        SuiteConfig { size: 60, seed: 0, objects: PathBuf::new() }
+        SuiteConfig { size: 60, seed: 0, objects: PathBuf::new(), objects_meta: PathBuf::new() }
     }
 }
 
@@ -404,6 +408,27 @@ impl RunConfig {
             ..c.clone()
         };
         strip(self) == strip(other)
+    }
+
+    /// The suite can yield k variations for the specialists under the selection rule.
+    pub fn check_suite(&self, suite: &FaucetSuite) -> Result<()> {
+        let n = suite.len();
+        let (most, rule) = match self.partition.selection {
+            Selection::All => (n, "selection = \"all\" takes all of them"),
+            Selection::BelowMedian => (n / 2, "at most half of them can be below the median"),
+        };
+        if most < self.partition.k {
+            let from = if self.suite.objects.as_os_str().is_empty() {
+                "the generated suite".to_string()
+            } else {
+                self.suite.objects.display().to_string()
+            };
+            bail!(
+                "{from} has {n} objects and {rule}: fewer than [partition] k = {} specialists; add objects, lower k or change [partition] selection",
+                self.partition.k
+            );
+        }
+        Ok(())
     }
 
     pub fn validate(&self) -> Result<()> {

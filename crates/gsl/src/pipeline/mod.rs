@@ -233,9 +233,12 @@ impl Run {
         } else {
             let cfg = requested.unwrap_or_else(|| RunConfig::preset(config::Preset::Quick));
             cfg.validate()?;
+            // The suite before anything is written: a folder too small for k fails here.
+            let suite = cfg.suite.load()?;
+            cfg.check_suite(&suite)?;
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
             write_atomic(&path, cfg.to_toml().as_bytes())?;
-            cfg
+            return Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress });
         };
         let suite = cfg.suite.load()?;
         Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress })
