@@ -26,6 +26,8 @@ pub enum PartitionError {
     ZeroNorm { row: usize },
     #[error("n_init must be at least 1")]
     ZeroNInit,
+    #[error("n_init = {n_init} restarts: at most {max}")]
+    TooManyInits { n_init: usize, max: usize },
     #[error("{what} has {got} centroids of dimension {got_d}, expected {k} of dimension {d}")]
     CentroidShape { what: &'static str, got: usize, got_d: usize, k: usize, d: usize },
     #[error("internal error in the balanced assignment: {0}")]

@@ -105,33 +105,50 @@ pub fn lloyd(points: &Points, mut centroids: Vec<Vec<f64>>) -> KMeansFit {
             }
         }
         if !changed || settled || iterations >= MAX_ITER {
+            // Nearest-centroid labels can leave a group empty (identical points tie to the
+            // first centroid): the groups handed back never are.
+            if fill_empty_groups(&mut labels, &mut dists, k) {
+                centroids = means(points, &labels, k);
+                for (i, x) in points.rows().enumerate() {
+                    dists[i] = sq_dist(x, &centroids[labels[i]]);
+                }
+            }
             let inertia = dists.iter().sum();
             return KMeansFit { centroids, labels, inertia, iterations };
         }
         iterations += 1;
-        let mut counts = vec![0usize; k];
-        for &l in &labels {
-            counts[l] += 1;
-        }
-        for j in 0..k {
-            if counts[j] == 0 {
-                // Steal the worst-fitting point from a cluster that can spare one.
-                let far = (0..n)
-                    .filter(|&i| counts[labels[i]] > 1)
-                    .max_by(|&a, &b| dists[a].total_cmp(&dists[b]).then(b.cmp(&a)))
-                    .expect("k <= n guarantees a cluster with two points");
-                counts[labels[far]] -= 1;
-                labels[far] = j;
-                counts[j] = 1;
-                dists[far] = 0.0;
-            }
-        }
+        fill_empty_groups(&mut labels, &mut dists, k);
         let next = means(points, &labels, k);
         debug_assert!(next.iter().all(|c| c.len() == d));
         let shift: f64 = next.iter().zip(&centroids).map(|(a, b)| sq_dist(a, b)).sum();
         settled = shift <= tol;
         centroids = next;
     }
+}
+
+/// Gives every empty group the worst-fitting point of a group that can spare one; whether
+/// anything moved. `k <= n` guarantees a donor.
+fn fill_empty_groups(labels: &mut [usize], dists: &mut [f64], k: usize) -> bool {
+    let n = labels.len();
+    let mut counts = vec![0usize; k];
+    for &l in labels.iter() {
+        counts[l] += 1;
+    }
+    let mut moved = false;
+    for j in 0..k {
+        if counts[j] == 0 {
+            let far = (0..n)
+                .filter(|&i| counts[labels[i]] > 1)
+                .max_by(|&a, &b| dists[a].total_cmp(&dists[b]).then(b.cmp(&a)))
+                .expect("k <= n guarantees a cluster with two points");
+            counts[labels[far]] -= 1;
+            labels[far] = j;
+            counts[j] = 1;
+            dists[far] = 0.0;
+            moved = true;
+        }
+    }
+    moved
 }
 
 /// Mean of each group's rows (a group with no rows gets the zero vector).
@@ -165,4 +182,20 @@ pub fn kmeans(points: &Points, k: usize, seed: u64, n_init: usize) -> KMeansFit 
     fits.into_iter()
         .reduce(|best, fit| if fit.inertia < best.inertia { fit } else { best })
         .expect("n_init >= 1 is checked by the caller")
+}
+
+#[cfg(test)]
+mod empty_group_tests {
+    use super::*;
+
+    #[test]
+    fn identical_points_still_give_k_non_empty_groups() {
+        let points = Points::new(6, 2, vec![0.5; 12]).unwrap();
+        for k in 1..=6 {
+            let fit = kmeans(&points, k, 0, 3);
+            let mut counts = vec![0; k];
+            fit.labels.iter().for_each(|&l| counts[l] += 1);
+            assert!(counts.iter().all(|&c| c > 0), "k = {k}: {counts:?}");
+        }
+    }
 }

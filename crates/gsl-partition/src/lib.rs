@@ -212,9 +212,15 @@ fn check_k(n: usize, k: usize) -> Result<()> {
     }
 }
 
+/// Most k-means restarts accepted (each is a full run).
+pub const MAX_N_INIT: usize = 10_000;
+
 fn check_n_init(n_init: usize) -> Result<()> {
     if n_init == 0 {
         return Err(PartitionError::ZeroNInit);
+    }
+    if n_init > MAX_N_INIT {
+        return Err(PartitionError::TooManyInits { n_init, max: MAX_N_INIT });
     }
     Ok(())
 }

@@ -115,24 +115,11 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
         Some("ply") => read_ply(path)?.0,
         Some("npy") => {
             let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-            let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| read(e.to_string()))?;
-            let shape = npy.shape().to_vec();
-            if shape.len() != 2 || shape[1] != 3 {
-                return Err(read(format!("shape {shape:?}: expected [n, 3]")));
+            let arr = crate::npy::read(&bytes).map_err(read)?;
+            if arr.shape.len() != 2 || arr.shape[1] != 3 {
+                return Err(read(format!("shape {:?}: expected [n, 3]", arr.shape)));
             }
-            let dtype = match npy.dtype() {
-                npyz::DType::Plain(t) => t.to_string(),
-                _ => String::new(),
-            };
-            let flat: Vec<f32> = if dtype.ends_with("f8") {
-                npy.into_vec::<f64>()
-                    .map_err(|e| read(e.to_string()))?
-                    .into_iter()
-                    .map(|v| v as f32)
-                    .collect()
-            } else {
-                npy.into_vec::<f32>().map_err(|e| read(e.to_string()))?
-            };
+            let flat: Vec<f32> = arr.data.iter().map(|&v| v as f32).collect();
             flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
         }
         Some("xyz") | Some("txt") => {

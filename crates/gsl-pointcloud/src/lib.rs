@@ -5,6 +5,7 @@ pub mod cloud;
 pub mod corpus;
 pub mod descriptor;
 pub mod mesh;
+pub mod npy;
 pub mod pointnet2;
 pub mod pretrain;
 

@@ -9,6 +9,8 @@ pub enum GeometryError {
     Read { path: PathBuf, message: String },
     #[error("{path}: unsupported file type (meshes: .obj .ply .stl; point clouds: .ply .npy .xyz)")]
     Extension { path: PathBuf },
+    #[error("{path}: a PLY without faces is a point cloud, not a mesh")]
+    NoFaces { path: PathBuf },
     #[error("{what}: empty (no triangles or no points)")]
     Empty { what: String },
     #[error("{what}: vertex {index} is not finite ({value:?})")]
@@ -101,7 +103,7 @@ impl Mesh {
             }
             Some("ply") => crate::cloud::read_ply(path)?
                 .1
-                .ok_or_else(|| read("a PLY without faces is a point cloud, not a mesh".into()))?,
+                .ok_or_else(|| GeometryError::NoFaces { path: path.to_owned() })?,
             _ => return Err(GeometryError::Extension { path: path.to_owned() }),
         };
         mesh.validate(&path.display().to_string())?;

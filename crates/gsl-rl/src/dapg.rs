@@ -34,6 +34,16 @@ impl Default for DapgConfig {
 }
 
 impl DapgConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.lambda0.is_finite() && self.lambda0 >= 0.0) {
+            return Err(format!("lambda0 = {} must be a non-negative number", self.lambda0));
+        }
+        if !(self.lambda1.is_finite() && (0.0..=1.0).contains(&self.lambda1)) {
+            return Err(format!("lambda1 = {} must lie in [0, 1]", self.lambda1));
+        }
+        Ok(())
+    }
+
     /// The demo weight for fine-tune update `k` (0-based) given that update's advantages.
     pub fn weight(&self, k: u64, advantages: &[f32]) -> f32 {
         let w = self.lambda0 * self.lambda1.powf(k as f32);

@@ -74,26 +74,84 @@ impl Default for PpoConfig {
 }
 
 impl PpoConfig {
+    /// Largest hidden layer accepted, and largest network (parameters): far above any RL
+    /// policy, far below an allocation that would take the machine down.
+    pub const MAX_HIDDEN: usize = 16_384;
+    pub const MAX_PARAMS: usize = 50_000_000;
+
+    /// Every key's range, so a bad config fails when it is read, not hours into a run.
     pub fn validate(&self) -> Result<(), String> {
+        let finite = |v: f32| v.is_finite();
         let checks = [
-            (self.num_envs > 0, "num_envs must be at least 1"),
-            (self.steps_per_collect >= self.num_envs, "steps_per_collect must be at least num_envs"),
-            (self.minibatch_size > 0, "minibatch_size must be at least 1"),
-            (self.epochs > 0, "epochs must be at least 1"),
-            (self.learning_rate > 0.0 && self.learning_rate.is_finite(), "learning_rate must be positive"),
+            (self.num_envs > 0 && self.num_envs <= 4096, "num_envs must be between 1 and 4096".to_string()),
+            (self.steps_per_collect >= self.num_envs, "steps_per_collect must be at least num_envs".into()),
+            (self.steps_per_collect <= 10_000_000, "steps_per_collect must be at most 10,000,000".into()),
+            (self.minibatch_size > 0, "minibatch_size must be at least 1".into()),
+            (
+                self.minibatch_size <= self.steps_per_collect,
+                format!(
+                    "minibatch_size = {} is larger than steps_per_collect = {}",
+                    self.minibatch_size, self.steps_per_collect
+                ),
+            ),
+            (self.epochs > 0 && self.epochs <= 10_000, "epochs must be between 1 and 10,000".into()),
+            (self.learning_rate > 0.0 && finite(self.learning_rate), "learning_rate must be positive".into()),
             (
                 (0.0..=1.0).contains(&self.gamma) && (0.0..=1.0).contains(&self.gae_lambda),
-                "gamma and gae_lambda must lie in [0, 1]",
+                "gamma and gae_lambda must lie in [0, 1]".into(),
             ),
             (
-                !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
-                "hidden must list positive layer sizes",
+                self.clip_coef > 0.0 && finite(self.clip_coef),
+                format!("clip_coef = {} must be positive", self.clip_coef),
+            ),
+            (finite(self.ent_coef), format!("ent_coef = {} must be a finite number", self.ent_coef)),
+            (
+                finite(self.vf_coef) && self.vf_coef >= 0.0,
+                format!("vf_coef = {} must be non-negative", self.vf_coef),
+            ),
+            (
+                self.max_grad_norm > 0.0 && finite(self.max_grad_norm),
+                format!("max_grad_norm = {} must be positive", self.max_grad_norm),
+            ),
+            (
+                self.target_kl.is_none_or(|k| k > 0.0 && finite(k)),
+                format!(
+                    "target_kl = {} must be positive (or left out)",
+                    self.target_kl.map_or("none".into(), |k| k.to_string())
+                ),
+            ),
+            (
+                finite(self.init_log_std),
+                format!("init_log_std = {} must be a finite number", self.init_log_std),
+            ),
+            (
+                self.obs_clip > 0.0 && finite(self.obs_clip),
+                format!("obs_clip = {} must be positive", self.obs_clip),
+            ),
+            (
+                self.reward_scale > 0.0 && finite(self.reward_scale),
+                format!("reward_scale = {} must be positive", self.reward_scale),
+            ),
+            (
+                !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0 && h <= Self::MAX_HIDDEN),
+                format!("hidden must list layer sizes between 1 and {}", Self::MAX_HIDDEN),
             ),
         ];
-        match checks.iter().find(|(ok, _)| !ok) {
-            Some((_, msg)) => Err(msg.to_string()),
-            None => Ok(()),
+        if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
+            return Err(msg.clone());
         }
+        // The weights of one head for 1,000 inputs and 1,000 outputs: a generous bound.
+        let widths: Vec<usize> =
+            [1000].into_iter().chain(self.hidden.iter().copied()).chain([1000]).collect();
+        let params = widths.windows(2).fold(0usize, |n, w| n.saturating_add(w[0].saturating_mul(w[1])));
+        if params > Self::MAX_PARAMS {
+            return Err(format!(
+                "hidden = {:?} makes a network of about {params} weights, more than the {} allowed",
+                self.hidden,
+                Self::MAX_PARAMS
+            ));
+        }
+        Ok(())
     }
     pub fn steps_per_env(&self) -> usize {
         self.steps_per_collect / self.num_envs

@@ -66,29 +66,13 @@ pub fn ids_sidecar(npy: &Path) -> PathBuf {
 fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let npy_err = |message: String| FeatureFileError::Npy { path: path.to_owned(), message };
     let bytes = std::fs::read(path).map_err(io_err(path))?;
-    let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| npy_err(format!("not a valid .npy file: {e}")))?;
-    let shape = npy.shape().to_vec();
+    let arr = gsl_pointcloud::npy::read(&bytes).map_err(npy_err)?;
+    let shape = arr.shape;
     if shape.len() != 2 {
         return Err(npy_err(format!("shape {shape:?}: expected a 2-D array [n, d]")));
     }
-    if npy.order() != npyz::Order::C {
-        return Err(npy_err("Fortran-order array: save it in C order (numpy.ascontiguousarray)".into()));
-    }
-    let (n, d) = (shape[0] as usize, shape[1] as usize);
-    let dtype = match npy.dtype() {
-        npyz::DType::Plain(t) => t.to_string(),
-        other => return Err(npy_err(format!("dtype {other:?}: expected float32 or float64"))),
-    };
-    let data: Vec<f64> = match dtype.trim_start_matches(['<', '>', '|', '=']) {
-        "f8" => npy.into_vec::<f64>().map_err(|e| npy_err(format!("cannot read data: {e}")))?,
-        "f4" => npy
-            .into_vec::<f32>()
-            .map_err(|e| npy_err(format!("cannot read data: {e}")))?
-            .into_iter()
-            .map(f64::from)
-            .collect(),
-        _ => return Err(npy_err(format!("dtype {dtype}: expected float32 (<f4) or float64 (<f8)"))),
-    };
+    let (n, d) = (shape[0], shape[1]);
+    let data = arr.data;
     if n == 0 {
         return Err(FeatureFileError::Empty { path: path.to_owned() });
     }

@@ -3,6 +3,8 @@
 //! This crate holds the `gsl` command and what the pipeline needs beyond the algorithm crates:
 //! feature files, crash-safe output, and (to come) run directories, config, reports.
 
+#[macro_use]
+pub mod stdout;
 pub mod commands;
 pub mod feature_file;
 pub mod fsio;

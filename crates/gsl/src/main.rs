@@ -52,9 +52,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => run::experiment(args),
         Command::Specialist(args) => run::specialist(args),
-        Command::Report { dir } => {
-            gsl::report::write(dir).map(|_| println!("wrote {}", dir.join("report.md").display()))
-        }
+        Command::Report { dir } => gsl::report::write(dir)
+            .and_then(|_| Ok(gsl::outln!("wrote {}", dir.join("report.md").display())?)),
         Command::Partition(args) => partition::run(args),
         Command::Env(args) => env::run(args),
         Command::Features(args) => features::run(args),
@@ -65,6 +64,11 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<gsl::stdout::StdoutError>().is_some() => {
+            // Nowhere to print to: say so once, on stderr, and fail.
+            eprintln!("gsl: {e}");
+            ExitCode::from(1)
+        }
         Err(e) => {
             // One line: the whole context chain, outermost first.
             eprintln!("error: {e:#}");

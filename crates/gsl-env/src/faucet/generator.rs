@@ -68,6 +68,8 @@ pub struct FaucetInfo {
 
 pub const DEFAULT_SUITE_SEED: u64 = 0;
 pub const DEFAULT_SUITE_SIZE: usize = 60;
+/// Largest generated suite (each faucet costs memory and a collision plan).
+pub const MAX_SUITE_SIZE: usize = 10_000;
 
 pub fn faucet_id(index: usize) -> String {
     format!("faucet-{index:04}")

@@ -100,6 +100,12 @@ pub struct FaucetSuite {
 impl FaucetSuite {
     /// The procedural suite (`count` faucets from `seed`; the default is 60 from seed 0).
     pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, String> {
+        if count == 0 || count > generator::MAX_SUITE_SIZE {
+            return Err(format!(
+                "a generated suite has between 1 and {} faucets, not {count}",
+                generator::MAX_SUITE_SIZE
+            ));
+        }
         let variations = (0..count)
             .map(|i| {
                 let (info, generated) = generator::generate(i, count, seed);
@@ -408,8 +414,17 @@ impl TaskConfig {
         if self.substeps == 0 || self.substeps > 1000 {
             return Err(format!("substeps = {} must be between 1 and 1000", self.substeps));
         }
-        if self.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        if self.max_steps == 0 || self.max_steps > 1_000_000 {
+            return Err(format!("max_steps = {} must be between 1 and 1,000,000", self.max_steps));
+        }
+        if !(self.target_fraction > 0.0 && self.target_fraction <= 1.0) {
+            return Err(format!(
+                "target_fraction = {} must lie in (0, 1]: the share of the joint's range to turn",
+                self.target_fraction
+            ));
+        }
+        if self.control_hz > 10_000.0 {
+            return Err(format!("control_hz = {} must be at most 10,000", self.control_hz));
         }
         if self.effector_start.iter().any(|v| !v.is_finite()) {
             return Err(format!("effector_start = {:?} is not finite", self.effector_start));

@@ -342,31 +342,31 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             for (name, enc, w) in runs {
                 let t = Instant::now();
                 let f = compute(&objects, enc, w, 10_000, 0)?;
-                println!(
+                outln!(
                     "{name}: 60 objects x 10,000 points -> {} features in {:.3} s, sampling included ({} threads)",
                     f[0].len(),
                     t.elapsed().as_secs_f64(),
                     rayon::current_num_threads()
-                );
+                )?;
             }
         }
         &BenchTarget::PpoStep { obs_dim, act_dim, json } => {
             let ms = ppo_step_ms(obs_dim, act_dim)?;
             if json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({"obs_dim": obs_dim, "act_dim": act_dim, "batch": 400, "policy_and_value_ms": ms})
-                );
+                )?;
             } else {
-                println!("one PPO minibatch step, {obs_dim}→256→256→{act_dim} policy + value, batch 400: {ms:.2} ms (median of 200)");
+                outln!("one PPO minibatch step, {obs_dim}→256→256→{act_dim} policy + value, batch 400: {ms:.2} ms (median of 200)")?;
             }
         }
         &BenchTarget::Ppo { steps, num_envs, json } => {
             let b = ppo_bench(steps, num_envs)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&b)?);
+                outln!("{}", serde_json::to_string_pretty(&b)?)?;
             } else {
-                println!(
+                outln!(
                     "PPO Pendulum-v1, paper hyper-parameters, {} steps: {:.0} samples/s; per 4,000 samples: collect {:.3} s, update {:.3} s; one minibatch step {:.2} ms (policy + value, batch 400); last mean return {:.1}",
                     b.steps,
                     b.samples_per_second,
@@ -374,7 +374,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     b.update_seconds_per_4000,
                     b.minibatch_step_ms,
                     b.final_mean_return.unwrap_or(f64::NAN)
-                );
+                )?;
             }
         }
         BenchTarget::Env { steps, task, json } => {
@@ -382,39 +382,54 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let cfg = task.over(&gsl_env::faucet::TaskConfig::default())?;
             let rows = env_rows(steps, &cfg)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&rows)?);
+                outln!("{}", serde_json::to_string_pretty(&rows)?)?;
             } else {
-                println!("agent {}, controller {}", cfg.agent.name(), cfg.controller.name());
-                println!(
+                outln!("agent {}, controller {}", cfg.agent.name(), cfg.controller.name())?;
+                outln!(
                     "{:<24} {:>5} {:>8} {:>9} {:>12} {:>9}",
-                    "config", "envs", "threads", "substeps", "steps/s", "physics"
-                );
+                    "config",
+                    "envs",
+                    "threads",
+                    "substeps",
+                    "steps/s",
+                    "physics"
+                )?;
                 for r in &rows {
                     let phys = r.physics_fraction.map_or("-".into(), |f| format!("{:.0}%", 100.0 * f));
-                    println!(
+                    outln!(
                         "{:<24} {:>5} {:>8} {:>9} {:>12.0} {:>9}",
-                        r.config, r.envs, r.threads, r.substeps, r.steps_per_second, phys
-                    );
+                        r.config,
+                        r.envs,
+                        r.threads,
+                        r.substeps,
+                        r.steps_per_second,
+                        phys
+                    )?;
                 }
                 if let Some(b) = rows.first().and_then(|r| r.breakdown.as_ref()) {
-                    println!(
+                    outln!(
                         "one control step: physics {:.0} µs, controller {:.0} µs, reward distance {:.0} µs, other {:.0} µs",
                         b.physics_us, b.controller_us, b.distance_us, b.other_us
-                    );
+                    )?;
                 }
             }
         }
         &BenchTarget::Partition { json, quick } => {
             let rows = partition_rows(quick)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&rows)?);
+                outln!("{}", serde_json::to_string_pretty(&rows)?)?;
             } else {
-                println!(
+                outln!(
                     "{:>6} {:>3}  {:<17} {:>12} {:>5}  {:>14}",
-                    "n", "k", "method", "time", "runs", "cost/kmeans"
-                );
+                    "n",
+                    "k",
+                    "method",
+                    "time",
+                    "runs",
+                    "cost/kmeans"
+                )?;
                 for r in rows {
-                    println!(
+                    outln!(
                         "{:>6} {:>3}  {:<17} {:>10.3}ms {:>5}  {:>14.3}",
                         r.n,
                         r.k,
@@ -422,7 +437,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         r.seconds * 1e3,
                         r.runs,
                         r.cost_vs_kmeans
-                    );
+                    )?;
                 }
             }
         }

@@ -245,18 +245,18 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 })
                 .collect();
             if *json {
-                println!("{}", serde_json::to_string_pretty(&rows)?);
+                outln!("{}", serde_json::to_string_pretty(&rows)?)?;
             } else {
-                println!("{:<14} {:<15} {:>7} {:>7}", "id", "family", "handles", "size_m");
+                outln!("{:<14} {:<15} {:>7} {:>7}", "id", "family", "handles", "size_m")?;
                 for r in rows {
                     let size = r.size.map_or("-".to_string(), |s| format!("{s:.3}"));
-                    println!(
+                    outln!(
                         "{:<14} {:<15} {:>7} {:>7}",
                         r.id,
                         r.family.as_deref().unwrap_or("-"),
                         r.num_handles,
                         size
-                    );
+                    )?;
                 }
             }
         }
@@ -285,37 +285,37 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 "source": v.source,
             });
             if *json {
-                println!("{}", serde_json::to_string_pretty(&value)?);
+                outln!("{}", serde_json::to_string_pretty(&value)?)?;
             } else {
-                println!(
+                outln!(
                     "{}  family {}  handles {}",
                     v.id,
                     value["family"].as_str().unwrap_or("-"),
                     v.handles.len()
-                );
+                )?;
                 if let Some(src) = &v.source {
                     let r = &src.report;
-                    println!("folder {}  ({})", src.folder.display(), r.urdf);
-                    println!(
+                    outln!("folder {}  ({})", src.folder.display(), r.urdf)?;
+                    outln!(
                         "scale {:.4} ({}), raised {:.3} m; size {:.3} m",
                         src.scale,
                         src.scale_from,
                         src.lift,
                         generator::rest_extent(&v.object)
-                    );
-                    println!("switches from {}: {}", r.switches_from, v.object.switches.join(", "));
+                    )?;
+                    outln!("switches from {}: {}", r.switches_from, v.object.switches.join(", "))?;
                     if !r.prismatic_switches.is_empty() {
-                        println!(
+                        outln!(
                             "sliding switches left out (not turnable): {}",
                             r.prismatic_switches.join(", ")
-                        );
+                        )?;
                     }
-                    println!("meshes: {} files, {} vertices", r.mesh_files, r.mesh_vertices);
+                    outln!("meshes: {} files, {} vertices", r.mesh_files, r.mesh_vertices)?;
                 }
                 if let Some(info) = &v.info {
-                    println!("size {:.3} m", info.size);
+                    outln!("size {:.3} m", info.size)?;
                     for (k, val) in &info.params {
-                        println!("  {k:<28} {val:.4}");
+                        outln!("  {k:<28} {val:.4}")?;
                     }
                 }
                 for j in &v.object.joints {
@@ -327,7 +327,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                         }
                         _ => String::new(),
                     };
-                    println!(
+                    outln!(
                         "joint {}{sw}: {}{range} {} -> {} axis {:?} damping {:.4} friction {:.4}",
                         j.name,
                         j.kind.name(),
@@ -336,7 +336,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                         j.axis,
                         j.damping,
                         j.friction
-                    );
+                    )?;
                 }
             }
         }
@@ -352,7 +352,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     )?;
                 }
             }
-            println!("wrote {} objects to {}", suite.len(), out.display());
+            outln!("wrote {} objects to {}", suite.len(), out.display())?;
         }
         EnvCommand::Rollout { id, policy, episodes, seed, json } if id == "all" => {
             let suite = Arc::new(suite);
@@ -369,36 +369,36 @@ pub fn run(args: &EnvArgs) -> Result<()> {
             let summary: std::collections::BTreeMap<&String, f64> =
                 families.iter().map(|(f, (s, n))| (f, s / *n as f64)).collect();
             if *json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(
                         &serde_json::json!({"variations": reports, "family_success_rate": summary})
                     )?
-                );
+                )?;
             } else {
                 for r in &reports {
-                    println!(
+                    outln!(
                         "{:<14} success {:>5.1}%  return {:>7.3}  length {:>5.1}",
                         r.id,
                         100.0 * r.success_rate,
                         r.mean_return,
                         r.mean_length
-                    );
+                    )?;
                 }
                 for (f, s) in summary {
-                    println!("family {f:<15} success {:>5.1}%", 100.0 * s);
+                    outln!("family {f:<15} success {:>5.1}%", 100.0 * s)?;
                 }
                 let worst = reports.iter().map(|r| r.success_rate).fold(1.0, f64::min);
-                println!("lowest per-variation success: {:.1}%", 100.0 * worst);
+                outln!("lowest per-variation success: {:.1}%", 100.0 * worst)?;
             }
         }
         EnvCommand::Rollout { id, policy, episodes, seed, json } => {
             let v = find(&suite, id)?;
             let report = rollout(Arc::new(suite), &task, v, *policy, *episodes, *seed)?;
             if *json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                outln!("{}", serde_json::to_string_pretty(&report)?)?;
             } else {
-                println!(
+                outln!(
                     "{} {}: success {:.1}% over {} episodes, mean return {:.3}, mean length {:.1}",
                     report.id,
                     report.policy,
@@ -406,7 +406,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     report.episodes,
                     report.mean_return,
                     report.mean_length
-                );
+                )?;
             }
         }
     }
@@ -433,23 +433,23 @@ fn print_spec(task: &TaskConfig, json: bool) -> Result<()> {
         "max_episode_steps": task.max_steps,
     });
     if json {
-        println!("{}", serde_json::to_string_pretty(&value)?);
+        outln!("{}", serde_json::to_string_pretty(&value)?)?;
     } else {
-        println!(
+        outln!(
             "agent {}  obs {}  controller {}",
             task.agent.name(),
             task.obs.name(),
             task.controller.name()
-        );
-        println!("observation: {} floats: {}", obs.len(), obs.join(" "));
-        println!("action: {} in [-1, 1]: {}", actions.len(), actions.join(" "));
-        println!(
+        )?;
+        outln!("observation: {} floats: {}", obs.len(), obs.join(" "))?;
+        outln!("action: {} in [-1, 1]: {}", actions.len(), actions.join(" "))?;
+        outln!(
             "control {} Hz, physics {} Hz ({} substeps), {} steps per episode",
             task.control_hz,
             task.control_hz * task.substeps as f32,
             task.substeps,
             task.max_steps
-        );
+        )?;
     }
     Ok(())
 }

@@ -75,9 +75,13 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
         }
         match p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
             Some("obj") | Some("stl") => out.push((name, Geometry::Surface(Mesh::load(&p)?))),
+            // A PLY with faces is a mesh (and a bad face an error); without faces, a cloud.
             Some("ply") => match Mesh::load(&p) {
                 Ok(m) => out.push((name, Geometry::Surface(m))),
-                Err(_) => out.push((name, Geometry::Cloud(load_points(&p)?))),
+                Err(gsl_pointcloud::GeometryError::NoFaces { .. }) => {
+                    out.push((name, Geometry::Cloud(load_points(&p)?)))
+                }
+                Err(e) => return Err(e.into()),
             },
             Some("npy") | Some("xyz") => out.push((name, Geometry::Cloud(load_points(&p)?))),
             _ => {}
@@ -102,8 +106,8 @@ pub fn compute(
         (Encoder::Pointnet2, None) => Some(gsl_pointcloud::pointnet2::PointNet2::builtin()),
         (Encoder::ShapeHist, _) => None,
     };
-    if points < 16 {
-        bail!("--points {points}: at least 16 points are needed");
+    if !(16..=1_000_000).contains(&points) {
+        bail!("--points {points}: between 16 and 1,000,000 points are sampled per object");
     }
     objects
         .par_iter()
@@ -157,10 +161,10 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
     let ids: Vec<String> = objects.iter().map(|(id, _)| id.clone()).collect();
     write_atomic(&args.out, &npy_bytes(n, d, &flat)?)?;
     write_atomic(&ids_sidecar(&args.out), &ids_csv_bytes(&ids))?;
-    println!(
+    outln!(
         "wrote {n} x {d} features to {} (ids in {})",
         args.out.display(),
         ids_sidecar(&args.out).display()
-    );
+    )?;
     Ok(())
 }

@@ -116,7 +116,7 @@ pub fn run(args: &PartitionArgs) -> Result<()> {
     json.push('\n');
     match &args.out {
         Some(path) => write_atomic(path, json.as_bytes())?,
-        None => print!("{json}"),
+        None => out!("{json}")?,
     }
     Ok(())
 }

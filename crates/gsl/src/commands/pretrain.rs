@@ -37,11 +37,11 @@ pub fn run(args: &PretrainArgs) -> Result<()> {
     });
     let acc = accuracy(&net, holdout_seed(cfg.seed), 0, holdout);
     save(&net, &args.out, acc).with_context(|| format!("cannot write {}", args.out.display()))?;
-    println!(
+    outln!(
         "held-out accuracy {:.1}% on {holdout} shapes; wrote {} in {:.0} s",
         100.0 * acc,
         args.out.display(),
         t.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }

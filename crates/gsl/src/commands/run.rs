@@ -51,9 +51,7 @@ impl RunArgs {
             Some(p) => {
                 let text = std::fs::read_to_string(p)
                     .with_context(|| format!("cannot read config {}", p.display()))?;
-                toml::from_str(&text).map_err(|e: toml::de::Error| {
-                    anyhow::anyhow!("{}: not valid TOML: {}", p.display(), e.message())
-                })?
+                crate::pipeline::config::parse_toml(&text).with_context(|| p.display().to_string())?
             }
             None => toml::Table::new(),
         };
@@ -81,7 +79,7 @@ impl RunArgs {
 pub fn run(args: &RunArgs) -> Result<()> {
     let requested = args.requested()?;
     if args.print_config {
-        print!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml());
+        out!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml())?;
         return Ok(());
     }
     let dir = args.dir("");
@@ -96,44 +94,45 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let summary = run.execute()?;
     crate::report::write(&dir)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        outln!("{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
-        print_summary(&summary);
-        println!(
+        print_summary(&summary)?;
+        outln!(
             "run directory {} ({:.0} s); report in {}",
             dir.display(),
             t0.elapsed().as_secs_f64(),
             dir.join("report.md").display()
-        );
+        )?;
     }
     Ok(())
 }
 
-fn print_summary(s: &RunSummary) {
+fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {
     let pct = |x: f64| format!("{:.1}%", 100.0 * x);
-    println!(
+    outln!(
         "generalist: mean {} median {} over {} variations",
         pct(s.generalist.mean),
         pct(s.generalist.median),
         s.generalist.count
-    );
-    println!("selected {} below the median, groups {:?}", s.selected, s.group_sizes);
-    println!(
+    )?;
+    outln!("selected {} variations for the specialists, groups {:?}", s.selected, s.group_sizes)?;
+    outln!(
         "selected variations: generalist {} -> specialists {} -> fine-tuned {}",
         pct(s.selected_generalist),
         pct(s.selected_specialists),
         s.selected_final.map_or("-".into(), pct)
-    );
+    )?;
     if let (Some(f), Some(d)) = (&s.final_all, s.demo_episodes) {
-        println!("fine-tuned on all: mean {} median {} ({d} demo episodes)", pct(f.mean), pct(f.median));
+        outln!("fine-tuned on all: mean {} median {} ({d} demo episodes)", pct(f.mean), pct(f.median))?;
     }
+    Ok(())
 }
 
 /// `gsl experiment`: the paper's partition comparison from one shared generalist.
 pub fn experiment(args: &RunArgs) -> Result<()> {
     let requested = args.requested()?;
     if args.print_config {
-        print!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml());
+        out!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml())?;
         return Ok(());
     }
     let dir = args.dir("experiment-");
@@ -146,10 +145,10 @@ pub fn experiment(args: &RunArgs) -> Result<()> {
         args.executor,
     )?;
     if args.json {
-        print!("{}", std::fs::read_to_string(dir.join("experiment.json"))?);
+        out!("{}", std::fs::read_to_string(dir.join("experiment.json"))?)?;
     } else {
-        print!("{md}");
-        println!("\nexperiment directory {} ({:.0} s)", dir.display(), t0.elapsed().as_secs_f64());
+        out!("{md}")?;
+        outln!("\nexperiment directory {} ({:.0} s)", dir.display(), t0.elapsed().as_secs_f64())?;
     }
     Ok(())
 }
@@ -172,11 +171,11 @@ pub fn specialist(args: &SpecialistArgs) -> Result<()> {
     }
     let run = Run::open(&args.run_dir, None, Progress::new(false))?;
     let r = run.specialist_task(args.index)?;
-    println!(
+    outln!(
         "specialist-{}: mean success {:.1}% on {} variations",
         r.index,
         100.0 * r.mean_success,
         r.variations.len()
-    );
+    )?;
     Ok(())
 }

@@ -186,15 +186,15 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
         success_rate: if args.env == EnvName::Faucet { last.and_then(|s| s.success_rate) } else { None },
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        outln!("{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
         let sr = summary.success_rate.map_or(String::new(), |r| format!(", success rate {:.1}%", 100.0 * r));
-        println!(
+        outln!(
             "trained {} steps ({} updates): mean return {}{sr}",
             summary.steps,
             summary.updates,
             summary.mean_return.map_or("-".into(), |r| format!("{r:.2}"))
-        );
+        )?;
     }
     Ok(())
 }
@@ -288,33 +288,37 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
     let variations = select(&suite, &args.variations)?;
     let table = evaluate(&agent, suite, &cfg.task, &variations, args.episodes, args.seed, args.mode)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&table)?);
+        outln!("{}", serde_json::to_string_pretty(&table)?)?;
     } else {
-        println!(
+        outln!(
             "{:<14} {:>9} {:>10} {:>14} {:>11}",
-            "id", "success", "return", "deterministic", "stochastic"
-        );
+            "id",
+            "success",
+            "return",
+            "deterministic",
+            "stochastic"
+        )?;
         let pct = |m: Option<crate::training::ModeEval>| {
             m.map_or("-".into(), |m| format!("{:.1}%", 100.0 * m.success_rate))
         };
         for r in &table {
-            println!(
+            outln!(
                 "{:<14} {:>8.1}% {:>10.3} {:>14} {:>11}",
                 r.id,
                 100.0 * r.success_rate,
                 r.mean_return,
                 pct(r.deterministic),
                 pct(r.stochastic)
-            );
+            )?;
         }
         let n = table.len() as f64;
         let mean = |f: fn(&crate::training::VariationEval) -> f64| table.iter().map(f).sum::<f64>() / n;
-        println!(
+        outln!(
             "mean success over {} variations: deterministic {:.1}%, stochastic {:.1}%",
             table.len(),
             100.0 * mean(|r| r.deterministic.map_or(0.0, |m| m.success_rate)),
             100.0 * mean(|r| r.stochastic.map_or(0.0, |m| m.success_rate))
-        );
+        )?;
     }
     Ok(())
 }

@@ -359,15 +359,13 @@ impl RunConfig {
     }
 
     pub fn parse_over(base: RunConfig, text: &str) -> Result<RunConfig> {
-        let user: toml::Table =
-            toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
+        let user = parse_toml(text)?;
         Self::table_over(base, user)
     }
 
     /// A run directory's `config.toml` (see [`legacy_task_agent`]).
     pub fn parse_saved(text: &str) -> Result<RunConfig> {
-        let mut user: toml::Table =
-            toml::from_str(text).map_err(|e| anyhow::anyhow!("not valid TOML: {}", e.message()))?;
+        let mut user = parse_toml(text)?;
         legacy_task_agent(&mut user);
         Self::table_over(RunConfig::default(), user)
     }
@@ -443,8 +441,21 @@ impl RunConfig {
             (self.eval.episodes > 0, "[eval] episodes must be at least 1"),
             (self.final_eval.episodes > 0, "[final_eval] episodes must be at least 1"),
             (self.partition.k > 0, "[partition] k must be at least 1"),
-            (self.partition.points >= 16, "[partition] points must be at least 16"),
-            (self.partition.n_init > 0, "[partition] n_init must be at least 1"),
+            (
+                self.suite.size <= gsl_env::faucet::generator::MAX_SUITE_SIZE,
+                "[suite] size must be at most 10,000",
+            ),
+            (
+                (16..=1_000_000).contains(&self.partition.points),
+                "[partition] points must be between 16 and 1,000,000",
+            ),
+            (
+                (1..=10_000).contains(&self.partition.n_init),
+                "[partition] n_init must be between 1 and 10,000",
+            ),
+            (self.partition.pca_dims <= 1024, "[partition] pca_dims must be at most 1024 (0 = no PCA)"),
+            (self.eval.episodes <= 1_000_000, "[eval] episodes must be at most 1,000,000"),
+            (self.final_eval.episodes <= 1_000_000, "[final_eval] episodes must be at most 1,000,000"),
             (self.specialist.steps > 0, "[specialist] steps must be at least 1"),
             (self.demos.per_variation > 0, "[demos] per_variation must be at least 1"),
             (
@@ -460,12 +471,47 @@ impl RunConfig {
         if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
             bail!("{msg}");
         }
+        self.finetune.dapg.validate().map_err(|e| anyhow::anyhow!("[finetune.dapg] {e}"))?;
+        if self.suite.objects.as_os_str().is_empty() {
+            // The generated suite's size is known now: check k against what the selection yields.
+            let n = self.suite.size;
+            let most = match self.partition.selection {
+                Selection::All => n,
+                Selection::BelowMedian => n / 2,
+            };
+            if most < self.partition.k {
+                bail!(
+                    "[partition] k = {} is more than the {most} variations selection = {} can give from [suite] size = {n}",
+                    self.partition.k,
+                    match self.partition.selection {
+                        Selection::All => "\"all\"",
+                        Selection::BelowMedian => "\"below-median\"",
+                    }
+                );
+            }
+        }
         self.arms()?;
         if self.experiment.seeds == 0 {
             bail!("[experiment] seeds must be at least 1");
         }
         Ok(())
     }
+}
+
+/// A TOML document as a table; an error says the line and shows it (the parser's own message
+/// does not name the key: "number too large to fit in target type").
+pub fn parse_toml(text: &str) -> Result<toml::Table> {
+    toml::from_str(text).map_err(|e: toml::de::Error| {
+        let at = e.span().map(|s| s.start.min(text.len()));
+        match at {
+            Some(at) => {
+                let line = text[..at].matches('\n').count() + 1;
+                let shown = text.lines().nth(line - 1).unwrap_or("").trim();
+                anyhow::anyhow!("not valid TOML: line {line} (`{shown}`): {}", e.message())
+            }
+            None => anyhow::anyhow!("not valid TOML: {}", e.message()),
+        }
+    })
 }
 
 /// Puts a user's config over `base`: a `[task] agent` in `user` first resets `base`'s task to

@@ -1,0 +1,27 @@
+//! Printing that fails instead of panicking: `println!` panics when stdout is full or closed
+//! (`gsl run --print-config > /dev/full`); `outln!` returns the error, and `main` turns it into
+//! a short message and a non-zero exit.
+
+/// Stdout could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write to stdout: {0}")]
+pub struct StdoutError(#[from] pub std::io::Error);
+
+/// `println!` returning `Result<(), StdoutError>`.
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::stdout::StdoutError)
+    }};
+}
+
+/// `print!` returning `Result<(), StdoutError>` (and flushing, as the text is usually last).
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut o = std::io::stdout().lock();
+        write!(o, $($arg)*).and_then(|_| o.flush()).map_err($crate::stdout::StdoutError)
+    }};
+}
