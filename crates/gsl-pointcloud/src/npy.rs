@@ -13,7 +13,7 @@ pub struct NpyArray {
 /// Where the data starts: after the magic, the version, the header length and the header.
 fn data_offset(bytes: &[u8]) -> Result<usize, String> {
     if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err("not a .npy file (no \\x93NUMPY magic)".into());
+        return Err("not a valid .npy file (no \\x93NUMPY magic)".into());
     }
     let (len_bytes, start) = match bytes[6] {
         1 => (2, 8),
@@ -136,7 +136,7 @@ mod tests {
                 "too large",
             ),
             (npy("{'descr': '<i4', 'fortran_order': False, 'shape': (1, 2), }", &two), "expected float32"),
-            (b"not numpy".to_vec(), "magic"),
+            (b"not numpy".to_vec(), "not a valid .npy file"),
         ];
         for (bytes, needle) in cases {
             let e = read(&bytes).unwrap_err();

@@ -147,3 +147,126 @@ fn identical_features_still_make_k_groups() {
     assert_eq!(groups.len(), 2);
     assert!(groups.iter().all(|g| !g.as_array().unwrap().is_empty()), "{v}");
 }
+
+fn tiny(dir: &std::path::Path) -> std::path::PathBuf {
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, common::TINY).unwrap();
+    cfg
+}
+
+#[test]
+fn one_driver_per_run_directory_and_the_lock_dies_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, run) = (tiny(dir.path()), dir.path().join("run"));
+    let mut first = gsl()
+        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !run.join("phases").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let second = gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap();
+    err(second, &["is in use", &first.id().to_string()]);
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // Killed: the lock went with it; the run resumes.
+    let o = gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_run_directory_without_its_config_or_with_an_edited_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, run) = (tiny(dir.path()), dir.path().join("run"));
+    let o = gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let config = run.join("config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(&config, text.replace("seed = 0", "seed = 7")).unwrap();
+    err(gsl().args(["run", "--run-dir", p(&run)]).output().unwrap(), &["config.toml was changed"]);
+    std::fs::remove_file(&config).unwrap();
+    err(gsl().args(["run", "--run-dir", p(&run)]).output().unwrap(), &["config.toml is missing"]);
+    // A `gsl train` output is not a run directory; nor is some other folder.
+    let train = dir.path().join("train");
+    std::fs::create_dir_all(&train).unwrap();
+    std::fs::write(train.join("checkpoint.safetensors"), b"x").unwrap();
+    err(gsl().args(["run", "--run-dir", p(&train)]).output().unwrap(), &["`gsl train` output"]);
+    let other = dir.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), b"mine").unwrap();
+    err(gsl().args(["run", "--run-dir", p(&other)]).output().unwrap(), &["not a gsl run directory"]);
+    assert_eq!(std::fs::read(other.join("notes.txt")).unwrap(), b"mine");
+}
+
+#[test]
+fn outputs_are_never_written_over_what_they_should_not_replace() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A user's object whose link names climb out of the folder.
+    let objs = d.join("objs/thing");
+    std::fs::create_dir_all(objs.join("textured_objs")).unwrap();
+    std::fs::write(
+        objs.join("mobility.urdf"),
+        r#"<robot name="thing">
+  <link name="base"><visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual></link>
+  <link name="../../../escaped"><visual><geometry><box size="0.02 0.05 0.02"/></geometry></visual></link>
+  <joint name="hinge" type="revolute"><parent link="base"/><child link="../../../escaped"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5"/></joint>
+</robot>"#,
+    )
+    .unwrap();
+    let objects = d.join("objs");
+    let out = d.join("export");
+    let o = gsl().args(["env", "--objects", p(&objects), "export", "--out", p(&out)]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d.join("escaped.obj").exists() && !out.join("escaped.obj").exists());
+    let written: Vec<_> =
+        std::fs::read_dir(out.join("thing/textured_objs")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(written.len(), 2, "{written:?}");
+    // Not again into a non-empty folder without --force, and never into the source.
+    err(
+        gsl().args(["env", "--objects", p(&objects), "export", "--out", p(&out)]).output().unwrap(),
+        &["not empty", "--force"],
+    );
+    let o = gsl()
+        .args(["env", "--objects", p(&objects), "export", "--out", p(&out), "--force"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    err(
+        gsl()
+            .args(["env", "--objects", p(&objects), "export", "--out", p(&objects), "--force"])
+            .output()
+            .unwrap(),
+        &["source folder"],
+    );
+    err(
+        gsl()
+            .args(["env", "--objects", p(&objects), "export", "--out", p(&objects.join("sub")), "--force"])
+            .output()
+            .unwrap(),
+        &["source folder"],
+    );
+    // Named outputs: an existing file needs --force; a device or a directory is never replaced.
+    let feats = d.join("f.npy");
+    std::fs::write(&feats, b"keep").unwrap();
+    let args = |out: &str| {
+        vec!["features", "--suite", "faucet", "--suite-size", "2", "--points", "300", "--out", out]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    err(gsl().args(args(p(&feats))).output().unwrap(), &["exists", "--force"]);
+    assert_eq!(std::fs::read(&feats).unwrap(), b"keep");
+    err(gsl().args(args("/dev/null")).arg("--force").output().unwrap(), &["not a regular file"]);
+    err(gsl().args(args(p(d))).arg("--force").output().unwrap(), &["not a regular file"]);
+    let o = gsl().args(args(p(&feats))).arg("--force").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        assert_eq!(std::fs::metadata(&feats).unwrap().permissions().mode() & 0o777, 0o644);
+    }
+}

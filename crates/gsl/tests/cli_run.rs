@@ -134,8 +134,9 @@ fn bad_configs_and_damaged_runs_are_clear_errors() {
     std::fs::write(&bad, "[partition]\nk = 5\n[suite]\nsize = 4\n[generalist]\nsteps = 8000\n[ppo]\nnum_envs = 4\nsteps_per_collect = 4000\nepochs = 1\n[eval]\nepisodes = 1\n").unwrap();
     err(
         gsl().args(["run", "--config", p(&bad), "--run-dir", p(&d.join("k")), "--quiet"]).output().unwrap(),
-        &["fewer than k = 5"],
+        &["k = 5 is more than the 2 variations", "below-median"],
     );
+    assert!(!d.join("k").exists());
     // A missing features file, and one without a row for a selected variation.
     let cfg = tiny_config(d);
     let feats = d.join("feats.csv");

@@ -69,6 +69,22 @@ fn geometry_xml(g: &Geometry) -> String {
     }
 }
 
+/// A file name for a link's mesh: the link's name with anything but letters, digits, `-` and
+/// `_` replaced (a link named `../../x` must not write outside the folder), plus a short hash of
+/// the original name when anything was replaced, so two links never share a file.
+fn file_stem_for(link: &str) -> String {
+    let safe: String = link
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect();
+    if safe == link && !safe.is_empty() {
+        return safe;
+    }
+    let h =
+        link.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    format!("{safe}-{:08x}", h as u32)
+}
+
 /// The files of one object: `(relative path, contents)`, URDF first. Visual geometry is written
 /// as one OBJ mesh per link (what point clouds are sampled from); collision as primitives.
 pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
@@ -91,7 +107,7 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
             }
         }
         if !mesh.triangles.is_empty() {
-            let file = format!("{MESH_DIR}/{}.obj", link.name);
+            let file = format!("{MESH_DIR}/{}.obj", file_stem_for(&link.name));
             let _ = writeln!(
                 urdf,
                 "    <visual>{}<geometry>{}</geometry></visual>",
@@ -150,8 +166,17 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
 
 /// Writes the object's folder (`dir/<name>/...`), every file atomically (temporary + rename).
 pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
-    let root = dir.join(&obj.name);
+    let root = dir.join(file_stem_for(&obj.name));
     for (rel, text) in export_files(obj) {
+        // Every path stays inside the object's folder (loaded mesh paths were checked on load;
+        // this holds for objects built in memory too).
+        let p = Path::new(&rel);
+        if p.is_absolute() || p.components().any(|c| !matches!(c, std::path::Component::Normal(_))) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("{}: file '{rel}' would leave the object's folder", obj.name),
+            ));
+        }
         let path = root.join(&rel);
         let parent = path.parent().expect("files live in folders");
         std::fs::create_dir_all(parent)?;

@@ -124,6 +124,9 @@ pub enum EnvCommand {
     Export {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Write into --out even if it is not empty (files of the same name are replaced).
+        #[arg(long)]
+        force: bool,
     },
     /// Run a policy on one variation (or `all`) and report success rate, return and length.
     Rollout {
@@ -340,7 +343,8 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                 }
             }
         }
-        EnvCommand::Export { out } => {
+        EnvCommand::Export { out, force } => {
+            crate::fsio::check_output_dir(out, *force, args.suite.objects.as_deref())?;
             std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
             for v in &suite.variations {
                 let folder = urdf::export(&v.object, out)

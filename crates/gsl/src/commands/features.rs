@@ -42,6 +42,9 @@ pub struct FeaturesArgs {
     /// Feature matrix (.npy); the ids go beside it as <stem>.ids.csv.
     #[arg(long, value_name = "FILE.npy")]
     pub out: PathBuf,
+    /// Replace --out (and its ids file) if they exist.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// One object's geometry: a surface to sample or a ready point cloud.
@@ -138,6 +141,8 @@ pub fn compute(
 }
 
 pub fn run(args: &FeaturesArgs) -> Result<()> {
+    crate::fsio::check_output_file(&args.out, args.force)?;
+    crate::fsio::check_output_file(&ids_sidecar(&args.out), args.force)?;
     let objects = match (&args.suite, &args.objects.objects) {
         (Some(_), Some(_)) => bail!("give either --suite faucet or --objects DIR, not both"),
         (None, None) => bail!("give --suite faucet or --objects DIR"),

@@ -36,6 +36,9 @@ pub struct PartitionArgs {
     /// Write the JSON here (atomically) instead of standard output.
     #[arg(long, value_name = "FILE.json")]
     pub out: Option<PathBuf>,
+    /// Replace --out if it exists.
+    #[arg(long, requires = "out")]
+    pub force: bool,
 }
 
 impl PartitionArgs {
@@ -109,6 +112,9 @@ pub fn partition_table(table: &FeatureTable, cfg: &PartitionConfig) -> Result<Pa
 }
 
 pub fn run(args: &PartitionArgs) -> Result<()> {
+    if let Some(out) = &args.out {
+        crate::fsio::check_output_file(out, args.force)?;
+    }
     let table = feature_file::load(&args.features)?;
     let report =
         partition_table(&table, &args.config()).with_context(|| args.features.display().to_string())?;

@@ -1,10 +1,11 @@
 //! `gsl run`: the whole GSL-PCD pipeline in a run directory, resumable at any point.
 
 use crate::pipeline::config::{ExecutorKind, Preset, RunConfig};
+use crate::pipeline::lock::DirLock;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::{Run, RunSummary};
 use anyhow::{Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -83,7 +84,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         return Ok(());
     }
     let dir = args.dir("");
-    let mut run = Run::open(&dir, requested, Progress::new(args.quiet || args.json))?;
+    let (_lock, mut run) =
+        locked(&dir, "a gsl run", |d| Run::open(d, requested, Progress::new(args.quiet || args.json)))?;
     if let Some(j) = args.jobs {
         run.cfg.executor.jobs = j;
     }
@@ -105,6 +107,33 @@ pub fn run(args: &RunArgs) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// Opens `dir` under its lock: created (and removed again if opening fails) when new, so a
+/// second driver on the same directory fails at once and a failed start leaves nothing behind.
+fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> Result<(DirLock, T)> {
+    let existed = dir.exists();
+    if !existed {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let lock = match DirLock::acquire(dir, what) {
+        Ok(l) => l,
+        Err(e) => {
+            if !existed {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+            return Err(e);
+        }
+    };
+    match open(dir) {
+        Ok(v) => Ok((lock, v)),
+        Err(e) => {
+            if !existed {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+            Err(e)
+        }
+    }
 }
 
 fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {
@@ -137,13 +166,15 @@ pub fn experiment(args: &RunArgs) -> Result<()> {
     }
     let dir = args.dir("experiment-");
     let t0 = std::time::Instant::now();
-    let md = crate::pipeline::experiment::run_experiment(
-        &dir,
-        requested,
-        Progress::new(args.quiet || args.json),
-        args.jobs,
-        args.executor,
-    )?;
+    let (_lock, md) = locked(&dir, "a gsl experiment", |d| {
+        crate::pipeline::experiment::run_experiment(
+            d,
+            requested,
+            Progress::new(args.quiet || args.json),
+            args.jobs,
+            args.executor,
+        )
+    })?;
     if args.json {
         out!("{}", std::fs::read_to_string(dir.join("experiment.json"))?)?;
     } else {
@@ -170,6 +201,11 @@ pub fn specialist(args: &SpecialistArgs) -> Result<()> {
         anyhow::bail!("{}: not a run directory (no config.toml)", args.run_dir.display());
     }
     let run = Run::open(&args.run_dir, None, Progress::new(false))?;
+    // One task per specialist: a second one on the same phase (a requeued array task, say)
+    // fails at once instead of writing over the first.
+    let phase = run.phase_dir(&format!("specialist-{}", args.index));
+    std::fs::create_dir_all(&phase).with_context(|| format!("cannot create {}", phase.display()))?;
+    let _lock = DirLock::acquire(&phase, "a specialist task")?;
     let r = run.specialist_task(args.index)?;
     outln!(
         "specialist-{}: mean success {:.1}% on {} variations",

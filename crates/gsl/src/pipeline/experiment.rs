@@ -81,12 +81,13 @@ pub fn run_experiment(
             cfg.partition.method = arm.method;
             cfg.partition.k = arm.k;
             cfg.seed = base.seed + s;
+            progress.say(&format!("experiment: {arm}, seed {s}"));
+            // The arm's run directory first (its config and marker), then the shared phases.
+            let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
             std::fs::create_dir_all(arm_dir.join("phases"))?;
             for ph in ["generalist", "eval"] {
                 copy_phase(&shared.phase_dir(ph), &arm_dir.join("phases").join(ph))?;
             }
-            progress.say(&format!("experiment: {arm}, seed {s}"));
-            let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
             let summary = run.execute_with(base.experiment.finetune)?;
             results.push(ArmResult { arm: arm.to_string(), seed: base.seed + s, summary });
         }

@@ -14,6 +14,7 @@
 
 pub mod config;
 pub mod experiment;
+pub mod lock;
 pub mod progress;
 pub mod slurm;
 
@@ -35,6 +36,36 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub const CONFIG_FILE: &str = "config.toml";
+/// What marks a directory as a gsl run: its kind and the hash of the `config.toml` it started
+/// with.
+pub const MARKER_FILE: &str = "gsl-run.json";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Marker {
+    kind: String,
+    /// FNV-1a (64-bit, hex) of `config.toml`'s bytes.
+    config_hash: String,
+}
+
+/// FNV-1a, 64-bit: a fixed, dependency-free fingerprint of a small text (not for security;
+/// std's hasher may change between Rust releases).
+fn fnv1a64(bytes: &[u8]) -> String {
+    let h = bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    format!("{h:016x}")
+}
+
+/// Whether `dir` holds nothing but its lock file.
+fn only_lock_inside(dir: &Path) -> Result<bool> {
+    let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    for e in entries {
+        if e?.file_name() != lock::LOCK_FILE {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
 pub const DONE_FILE: &str = "DONE";
 pub const TABLE_FILE: &str = "table.json";
 pub const PARTITION_FILE: &str = "partition.json";
@@ -215,9 +246,39 @@ impl Run {
     /// one continues with its own config, and a different `requested` config is an error.
     pub fn open(dir: &Path, requested: Option<RunConfig>, progress: Progress) -> Result<Run> {
         let path = dir.join(CONFIG_FILE);
+        let marker_path = dir.join(MARKER_FILE);
+        if !path.exists() && dir.exists() && !only_lock_inside(dir)? {
+            if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
+                bail!("{}: a `gsl train` output (it has a checkpoint), not a run directory: pick another --run-dir", dir.display());
+            }
+            if marker_path.exists() || dir.join("phases").exists() {
+                bail!(
+                    "{}: config.toml is missing from this run directory, so it cannot be resumed safely: restore it, or start a new --run-dir",
+                    dir.display()
+                );
+            }
+            bail!(
+                "{} exists and is not a gsl run directory (no config.toml): pick a new or empty --run-dir",
+                dir.display()
+            );
+        }
         let cfg = if path.exists() {
             let text =
                 std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            let hash = fnv1a64(text.as_bytes());
+            if marker_path.exists() {
+                let marker: Marker = read_json(&marker_path)?;
+                if marker.config_hash != hash {
+                    bail!(
+                        "{} was changed after the run started (it no longer matches {}): restore it, or start a new --run-dir",
+                        path.display(),
+                        marker_path.display()
+                    );
+                }
+            } else {
+                // A run directory made before the marker existed: adopt it.
+                write_json(&marker_path, &Marker { kind: "run".into(), config_hash: hash })?;
+            }
             let saved = RunConfig::parse_saved(&text)
                 .with_context(|| format!("{}: not a gsl run config", path.display()))?;
             match requested {
@@ -237,7 +298,9 @@ impl Run {
             let suite = cfg.suite.load()?;
             cfg.check_suite(&suite)?;
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            write_atomic(&path, cfg.to_toml().as_bytes())?;
+            let text = cfg.to_toml();
+            write_atomic(&path, text.as_bytes())?;
+            write_json(&marker_path, &Marker { kind: "run".into(), config_hash: fnv1a64(text.as_bytes()) })?;
             return Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress });
         };
         let suite = cfg.suite.load()?;
