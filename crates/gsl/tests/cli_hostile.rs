@@ -89,7 +89,7 @@ fn a_full_stdout_is_a_clear_failure_not_a_panic() {
 /// An NPY header as numpy writes it, with `data` after it.
 fn npy(header: &str, data: &[u8]) -> Vec<u8> {
     let mut h = header.to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
+    while !(10 + h.len() + 1).is_multiple_of(64) {
         h.push(' ');
     }
     h.push('\n');
