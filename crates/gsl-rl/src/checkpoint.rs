@@ -15,6 +15,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 pub const TENSORS_FILE: &str = "checkpoint.safetensors";
+/// The checkpoint before the newest one, kept so a damaged newest file is not the end.
+pub const PREVIOUS_FILE: &str = "checkpoint.prev.safetensors";
 pub const SIDECAR_FILE: &str = "checkpoint.json";
 const FORMAT: &str = "gsl-ppo-2";
 
@@ -47,6 +49,24 @@ pub struct Sidecar {
     pub adam_t: u64,
     /// Free-form description of the task the policy was trained on (env name, variations).
     pub task: serde_json::Value,
+    /// CRC-32 (hex) of the tensors' bytes in file order; checked on load (absent in
+    /// checkpoints written before it was kept).
+    #[serde(default)]
+    pub checksum: Option<String>,
+}
+
+/// CRC-32 of tensors' data, in the order given.
+fn tensors_crc<'a>(data: impl IntoIterator<Item = &'a [u8]>) -> String {
+    let mut h = crc32fast::Hasher::new();
+    for d in data {
+        h.update(d);
+    }
+    format!("{:08x}", h.finalize())
+}
+
+/// Whether `dir` holds a checkpoint to resume from (the newest, or the one before it).
+pub fn has_checkpoint(dir: &Path) -> bool {
+    dir.join(TENSORS_FILE).exists() || dir.join(PREVIOUS_FILE).exists()
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
@@ -103,6 +123,7 @@ impl Ppo {
             global_step: self.global_step,
             adam_t: self.adam.t,
             task,
+            checksum: Some(tensors_crc(tensors.iter().map(|t| t.3.as_slice()))),
         };
         let json = serde_json::to_string_pretty(&sidecar).expect("serialisable");
         // One metadata entry: safetensors writes its metadata map in hash order, so two keys would
@@ -111,13 +132,39 @@ impl Ppo {
         let path = dir.join(TENSORS_FILE);
         let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
+        // The newest becomes the previous one (a rename: a kill here leaves it to resume from).
+        if path.exists() {
+            std::fs::rename(&path, dir.join(PREVIOUS_FILE))
+                .map_err(|error| CheckpointError::Write { path: path.clone(), error })?;
+        }
         write_atomic(&path, &bytes)?;
         write_atomic(&dir.join(SIDECAR_FILE), json.as_bytes())
     }
 
-    /// Reads a checkpoint written by [`Ppo::save`], checking every tensor's presence and shape.
+    /// Reads the newest checkpoint in `dir` (written by [`Ppo::save`]), checking every
+    /// tensor's presence, shape and checksum.
     pub fn load(dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
-        let path = dir.join(TENSORS_FILE);
+        Ppo::load_file(&dir.join(TENSORS_FILE), dir)
+    }
+
+    /// What a resume loads: the newest checkpoint, or, when it is missing or damaged, the one
+    /// before it; the newest's error comes back beside the previous one's contents.
+    pub fn load_resumable(dir: &Path) -> Result<(Ppo, Sidecar, Option<CheckpointError>), CheckpointError> {
+        match Ppo::load(dir) {
+            Ok((p, s)) => Ok((p, s, None)),
+            Err(newest) => {
+                let prev = dir.join(PREVIOUS_FILE);
+                if !prev.exists() {
+                    return Err(newest);
+                }
+                let (p, s) = Ppo::load_file(&prev, dir)?;
+                Ok((p, s, Some(newest)))
+            }
+        }
+    }
+
+    fn load_file(path: &Path, dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
+        let path = path.to_path_buf();
         let sc_path = path.clone();
         let corrupt = |message: String| CheckpointError::Corrupt { path: path.clone(), message };
         let bytes =
@@ -167,6 +214,19 @@ impl Ppo {
         let f64s = |b: Vec<u8>| -> Vec<f64> {
             b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
         };
+        if let Some(want) = &sc.checksum {
+            let names = ["params", "adam.m", "adam.v", "obs_norm.mean", "obs_norm.var", "obs_norm.count"];
+            let views = names
+                .iter()
+                .map(|n| st.tensor(n).map_err(|_| corrupt(format!("missing tensor '{n}'"))))
+                .collect::<Result<Vec<_>, _>>()?;
+            let got = tensors_crc(views.iter().map(|v| v.data()));
+            if &got != want {
+                return Err(corrupt(format!(
+                    "checksum {got} does not match the recorded {want}: the file was damaged"
+                )));
+            }
+        }
         let np = ppo.agent.params.len();
         let d = sc.obs_dim;
         ppo.agent.params = f32s(get("params", Dtype::F32, vec![np])?);

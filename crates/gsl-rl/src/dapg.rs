@@ -54,6 +54,9 @@ impl DapgConfig {
     }
 }
 
+/// The metadata key of a demo file's CRC-32 (hex) over its tensors' bytes in file order.
+const CRC_KEY: &str = "gsl-demos-crc32";
+
 /// Demonstrations: observation/action pairs with the variation and episode they came from.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DemoSet {
@@ -99,6 +102,7 @@ impl DemoSet {
         self.episodes.extend_from_slice(&other.episodes);
     }
 
+    /// Written with the tensors' CRC-32 in the metadata, checked on load.
     pub fn save(&self, path: &Path) -> Result<(), DemoError> {
         let n = self.len();
         let b32 = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
@@ -113,9 +117,13 @@ impl DemoSet {
             .iter()
             .map(|(k, dt, sh, d)| (k.to_string(), TensorView::new(*dt, sh.clone(), d).expect("shape")))
             .collect();
-        let bytes = safetensors::serialize(views, &None)
+        let mut crc = crc32fast::Hasher::new();
+        data.iter().for_each(|d| crc.update(&d.3));
+        let meta: std::collections::HashMap<String, String> =
+            [(CRC_KEY.to_string(), format!("{:08x}", crc.finalize()))].into();
+        let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| DemoError::Read { path: path.into(), message: e.to_string() })?;
-        let tmp = path.with_extension("tmp");
+        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
         std::fs::write(&tmp, bytes)
             .and_then(|_| std::fs::rename(&tmp, path))
             .map_err(|error| DemoError::Write { path: path.into(), error })
@@ -127,6 +135,17 @@ impl DemoSet {
         let st = SafeTensors::deserialize(&bytes).map_err(|e| read(e.to_string()))?;
         let t = |name: &str| st.tensor(name).map_err(|_| read(format!("missing tensor '{name}'")));
         let (obs, act, var, ep) = (t("obs")?, t("actions")?, t("variations")?, t("episodes")?);
+        let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| read(e.to_string()))?;
+        if let Some(want) = header.metadata().as_ref().and_then(|m| m.get(CRC_KEY)) {
+            let mut crc = crc32fast::Hasher::new();
+            [&obs, &act, &var, &ep].iter().for_each(|v| crc.update(v.data()));
+            let got = format!("{:08x}", crc.finalize());
+            if &got != want {
+                return Err(read(format!(
+                    "checksum {got} does not match the recorded {want}: the file was damaged"
+                )));
+            }
+        }
         let f32s = |v: &TensorView| -> Vec<f32> {
             v.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
         };

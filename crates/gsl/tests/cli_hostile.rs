@@ -270,3 +270,59 @@ fn outputs_are_never_written_over_what_they_should_not_replace() {
         assert_eq!(std::fs::metadata(&feats).unwrap().permissions().mode() & 0o777, 0o644);
     }
 }
+
+#[test]
+fn a_damaged_checkpoint_is_detected_and_the_run_resumes_from_the_one_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    let run_args = |run: &std::path::Path| {
+        vec!["run", "--config", p(&cfg), "--run-dir", p(run), "--jobs", "2", "--quiet"]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    let clean = dir.path().join("clean");
+    common::ok(gsl().args(run_args(&clean)).output().unwrap());
+
+    // Stop the generalist after a few updates, flip one bit of its newest weights, resume.
+    let run = dir.path().join("run");
+    let mut child = gsl()
+        .args(run_args(&run))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let metrics = run.join("phases/generalist/metrics.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) < 5
+        && t0.elapsed().as_secs() < 120
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let ckpt = run.join("phases/generalist/checkpoint.safetensors");
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    let at = bytes.len() - 100;
+    bytes[at] ^= 0x10;
+    std::fs::write(&ckpt, &bytes).unwrap();
+    let o = gsl().args(run_args(&run)).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("checksum") && said.contains("the checkpoint before it"), "{said}");
+    assert!(
+        common::result_files(&clean) == common::result_files(&run),
+        "results differ from an uninterrupted run"
+    );
+
+    // A damaged demo set is an error naming the file, not a different demo count.
+    let demos = run.join("phases/demos/demos.safetensors");
+    let mut bytes = std::fs::read(&demos).unwrap();
+    let at = bytes.len() - 8;
+    bytes[at] ^= 0x01;
+    std::fs::write(&demos, &bytes).unwrap();
+    std::fs::remove_file(run.join("phases/finetune/DONE")).ok();
+    std::fs::remove_dir_all(run.join("phases/finetune")).ok();
+    std::fs::remove_dir_all(run.join("phases/final-eval")).ok();
+    err(gsl().args(run_args(&run)).output().unwrap(), &["demos.safetensors", "checksum"]);
+}

@@ -93,7 +93,7 @@ fn bad_input_is_a_clear_error() {
     std::fs::write(d.join("bad2.toml"), "[ppo]\nepochs = 0\n").unwrap();
     err(
         gsl(&["train", "--env", "pendulum", "--config", p(&d.join("bad2.toml")), "--out", p(&d.join("x"))]),
-        &["epochs must be at least 1"],
+        &["epochs must be between 1 and 10,000"],
     );
     err(
         gsl(&["train", "--env", "pendulum", "--out", p(&d.join("none")), "--resume"]),

@@ -140,7 +140,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
         }
         cfg = saved;
-    } else if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
+    } else if gsl_rl::checkpoint::has_checkpoint(dir) {
         bail!("{} already holds a run; pass --resume to continue it or choose another --out", dir.display());
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -201,7 +201,10 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
 
 fn start(args: &TrainArgs, cfg: &TrainConfig, obs: usize, act: usize, bound: f32) -> Result<Ppo> {
     if args.resume {
-        let (ppo, _) = Ppo::load(&args.out)?;
+        let (ppo, _, damaged) = Ppo::load_resumable(&args.out)?;
+        if let Some(e) = damaged {
+            eprintln!("warning: {e}; resuming from the checkpoint before it");
+        }
         ppo.check_dims(&args.out, obs, act)?;
         if ppo.seed != args.seed {
             bail!("{} was trained with --seed {}, not {}", args.out.display(), ppo.seed, args.seed);

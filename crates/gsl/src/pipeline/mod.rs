@@ -248,7 +248,7 @@ impl Run {
         let path = dir.join(CONFIG_FILE);
         let marker_path = dir.join(MARKER_FILE);
         if !path.exists() && dir.exists() && !only_lock_inside(dir)? {
-            if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
+            if gsl_rl::checkpoint::has_checkpoint(dir) {
                 bail!("{}: a `gsl train` output (it has a checkpoint), not a run directory: pick another --run-dir", dir.display());
             }
             if marker_path.exists() || dir.join("phases").exists() {
@@ -390,8 +390,11 @@ impl Run {
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let seed = stream_seed(self.cfg.seed, name);
         let mut venv = self.venv(variations.clone(), seed)?;
-        let mut ppo = if dir.join(gsl_rl::checkpoint::TENSORS_FILE).exists() {
-            let (ppo, _) = Ppo::load(&dir)?;
+        let mut ppo = if gsl_rl::checkpoint::has_checkpoint(&dir) {
+            let (ppo, _, damaged) = Ppo::load_resumable(&dir)?;
+            if let Some(e) = damaged {
+                self.progress.warn(&format!("warning: {name}: {e}; resuming from the checkpoint before it"));
+            }
             ppo.check_dims(&dir, venv.obs_dim(), venv.action_dim())?;
             self.progress
                 .say(&format!("{name}: resuming at step {} (update {})", ppo.global_step, ppo.update));

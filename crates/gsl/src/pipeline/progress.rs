@@ -36,9 +36,13 @@ impl Progress {
 
     /// A line between phases.
     pub fn say(&self, line: &str) {
-        if self.quiet {
-            return;
+        if !self.quiet {
+            self.warn(line);
         }
+    }
+
+    /// A line that `--quiet` does not silence (something was wrong and was worked around).
+    pub fn warn(&self, line: &str) {
         match &self.multi {
             Some(m) => {
                 let _ = m.println(line);
