@@ -64,6 +64,8 @@ impl RunView {
         let text = std::fs::read_to_string(&cfg_path)
             .with_context(|| format!("cannot read {}", cfg_path.display()))?;
         let cfg = RunConfig::parse_saved(&text).with_context(|| cfg_path.display().to_string())?;
+        // The generated suite's size is in the config; a folder's is known once loaded.
+        let n = cfg.suite.objects.as_os_str().is_empty().then_some(cfg.suite.size);
         let phase = |n: &str| dir.join("phases").join(n);
         let phases = phase_names(cfg.partition.k)
             .into_iter()
@@ -81,13 +83,16 @@ impl RunView {
             .collect();
         Ok(RunView {
             phases,
-            eval: read(&phase("eval").join(TABLE_FILE)),
-            partition: read(&phase("partition").join(PARTITION_FILE)),
+            // Damaged result files are left out of the report (the run itself refuses them).
+            eval: read::<EvalTable>(&phase("eval").join(TABLE_FILE)).filter(|t| t.check(n).is_ok()),
+            partition: read::<PartitionRecord>(&phase("partition").join(PARTITION_FILE))
+                .filter(|p| p.check(n, cfg.partition.k).is_ok()),
             specialists: (0..cfg.partition.k)
                 .map(|i| read(&phase(&format!("specialist-{i}")).join("result.json")))
                 .collect(),
             demos: read(&phase("demos").join("demos.json")),
-            final_eval: read(&phase("final-eval").join(TABLE_FILE)),
+            final_eval: read::<EvalTable>(&phase("final-eval").join(TABLE_FILE))
+                .filter(|t| t.check(n).is_ok()),
             cfg,
         })
     }

@@ -2,7 +2,7 @@
 //! optional DAPG demonstrations and an optional stopping rule; per-variation evaluation.
 
 use crate::fsio::write_atomic;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::{Env, VecEnv};
 use gsl_rl::dapg::{DapgConfig, DemoSet};
@@ -37,18 +37,43 @@ fn metrics_row(s: &UpdateStats) -> String {
 }
 
 /// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
-/// its checkpoint), as one string.
-fn metrics_upto(path: &Path, upto: u64) -> String {
+/// its checkpoint), as one string. Those rows must be whole: updates 1..=`upto` in order, each
+/// with every column, or the file was damaged and the run could not resume exactly (the
+/// plateau rule reads them).
+fn metrics_upto(path: &Path, upto: u64) -> Result<String> {
     let mut out = format!("{METRICS_HEADER}\n");
-    if let Ok(text) = std::fs::read_to_string(path) {
-        for line in text.lines().skip(1) {
-            if line.split(',').next().and_then(|u| u.parse::<u64>().ok()).is_some_and(|u| u <= upto) {
-                out.push_str(line);
-                out.push('\n');
-            }
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(_) if upto == 0 => return Ok(out),
+        Err(e) => bail!("{}: cannot read ({e}), but the checkpoint is at update {upto}", path.display()),
+    };
+    let columns = METRICS_HEADER.split(',').count();
+    let mut next = 1u64;
+    for line in text.lines().skip(1) {
+        let Some(u) = line.split(',').next().and_then(|u| u.parse::<u64>().ok()) else {
+            bail!("{}: damaged row '{line}'; restore the file or redo the phase", path.display());
+        };
+        if u > upto {
+            break;
         }
+        if u != next || line.split(',').count() != columns {
+            bail!(
+                "{}: damaged at update {next} (row '{line}'); restore the file or redo the phase",
+                path.display()
+            );
+        }
+        out.push_str(line);
+        out.push('\n');
+        next += 1;
     }
-    out
+    if next != upto + 1 {
+        bail!(
+            "{}: rows stop at update {} but the checkpoint is at update {upto}; restore the file or redo the phase",
+            path.display(),
+            next - 1
+        );
+    }
+    Ok(out)
 }
 
 /// What a training loop may add to plain PPO.
@@ -115,7 +140,7 @@ pub fn train_loop<E: Env + Send>(
     mut on_update: impl FnMut(&UpdateStats),
 ) -> Result<Vec<UpdateStats>> {
     let metrics_path = dir.join(METRICS_FILE);
-    let mut metrics = metrics_upto(&metrics_path, ppo.update);
+    let mut metrics = metrics_upto(&metrics_path, ppo.update)?;
     write_atomic(&metrics_path, metrics.as_bytes())?;
     let LoopExtras { demos, plateau } = extras;
     let mut returns = returns_in(&metrics);

@@ -326,3 +326,72 @@ fn a_damaged_checkpoint_is_detected_and_the_run_resumes_from_the_one_before() {
     std::fs::remove_dir_all(run.join("phases/final-eval")).ok();
     err(gsl().args(run_args(&run)).output().unwrap(), &["demos.safetensors", "checksum"]);
 }
+
+#[test]
+fn edited_result_files_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    let run = dir.path().join("run");
+    common::ok(gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]).output().unwrap());
+    let table = run.join("phases/eval/table.json");
+    let part = run.join("phases/partition/partition.json");
+    let (table_text, part_text) =
+        (std::fs::read_to_string(&table).unwrap(), std::fs::read_to_string(&part).unwrap());
+    let mut t: serde_json::Value = serde_json::from_str(&table_text).unwrap();
+    // Out of the suite, then no rows at all.
+    t["rows"][0]["variation"] = serde_json::json!(999);
+    std::fs::write(&table, t.to_string()).unwrap();
+    std::fs::remove_file(run.join("phases/partition/DONE")).unwrap();
+    err(
+        gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["table.json", "outside the suite"],
+    );
+    let o = gsl().args(["report", p(&run)]).output().unwrap();
+    assert!(o.status.code() != Some(101), "report panicked: {}", String::from_utf8_lossy(&o.stderr));
+    t["rows"] = serde_json::json!([]);
+    std::fs::write(&table, t.to_string()).unwrap();
+    err(gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(), &["table.json", "no rows"]);
+    std::fs::write(&table, &table_text).unwrap();
+    std::fs::write(run.join("phases/partition/DONE"), b"").unwrap();
+    // More groups than k.
+    let mut pr: serde_json::Value = serde_json::from_str(&part_text).unwrap();
+    pr["groups"].as_array_mut().unwrap().push(serde_json::json!([0]));
+    std::fs::write(&part, pr.to_string()).unwrap();
+    std::fs::remove_file(run.join("phases/specialist-0/DONE")).unwrap();
+    err(
+        gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["partition.json", "groups"],
+    );
+    let o = gsl().args(["report", p(&run)]).output().unwrap();
+    assert!(o.status.code() != Some(101), "report panicked: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_damaged_metrics_file_stops_the_resume_instead_of_losing_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    let run = dir.path().join("run");
+    let mut child = gsl()
+        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let metrics = run.join("phases/generalist/metrics.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) < 5
+        && t0.elapsed().as_secs() < 120
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.remove(2);
+    std::fs::write(&metrics, lines.join("\n") + "\n").unwrap();
+    err(
+        gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["metrics.csv", "damaged at update 2"],
+    );
+}

@@ -132,6 +132,30 @@ pub struct EvalTable {
 }
 
 impl EvalTable {
+    /// The table is whole: rows, each variation once and inside a suite of `n` (when known),
+    /// rates in [0, 1]. An edited or damaged `table.json` is an error, not an index panic.
+    pub fn check(&self, n: Option<usize>) -> std::result::Result<(), String> {
+        if self.rows.is_empty() {
+            return Err("no rows".into());
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for r in &self.rows {
+            if n.is_some_and(|n| r.variation >= n) {
+                return Err(format!("variation {} is outside the suite of {}", r.variation, n.unwrap_or(0)));
+            }
+            if !seen.insert(r.variation) {
+                return Err(format!("variation {} appears twice", r.variation));
+            }
+            if !(0.0..=1.0).contains(&r.success_rate) {
+                return Err(format!(
+                    "variation {}: success rate {} is not in [0, 1]",
+                    r.variation, r.success_rate
+                ));
+            }
+        }
+        Ok(())
+    }
+
     pub fn new(rows: Vec<VariationEval>, mode: crate::training::EvalMode) -> EvalTable {
         let rates: Vec<f64> = rows.iter().map(|r| r.success_rate).collect();
         let of = |f: fn(&VariationEval) -> Option<crate::training::ModeEval>| {
@@ -230,6 +254,40 @@ pub fn phase_names(k: usize) -> Vec<String> {
     v.extend((0..k).map(|i| format!("specialist-{i}")));
     v.extend(["demos", "finetune", "final-eval"].map(String::from));
     v
+}
+
+impl PartitionRecord {
+    /// The record is whole: k non-empty groups of variations inside a suite of `n` (when
+    /// known), one label per selected variation.
+    pub fn check(&self, n: Option<usize>, k: usize) -> std::result::Result<(), String> {
+        if self.groups.len() != k || self.k != k {
+            return Err(format!("{} groups (k = {}), but the run's k is {k}", self.groups.len(), self.k));
+        }
+        if let Some(g) = self.groups.iter().position(|g| g.is_empty()) {
+            return Err(format!("group {g} is empty"));
+        }
+        if self.labels.len() != self.selected.len() || self.labels.iter().any(|&l| l >= k) {
+            return Err("labels do not match the selected variations and k".into());
+        }
+        if let Some(n) = n {
+            if let Some(v) = self.groups.iter().flatten().chain(&self.selected).find(|&&v| v >= n) {
+                return Err(format!("variation {v} is outside the suite of {n}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads a result file and checks it, naming the file when it is damaged.
+fn read_checked<T: for<'de> Deserialize<'de>>(
+    path: &Path,
+    check: impl FnOnce(&T) -> std::result::Result<(), String>,
+) -> Result<T> {
+    let value: T = read_json(path)?;
+    check(&value).map_err(|e| {
+        anyhow::anyhow!("{}: damaged ({e}); remove the phase's DONE file to redo it", path.display())
+    })?;
+    Ok(value)
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
@@ -444,7 +502,8 @@ impl Run {
         let (episodes, mode) = (cfg.episodes, cfg.mode);
         let path = self.phase_dir(name).join(TABLE_FILE);
         if self.is_done(name) {
-            return read_json(&path);
+            let n = self.suite.len();
+            return read_checked(&path, |t: &EvalTable| t.check(Some(n)));
         }
         self.progress.say(&format!("{name}: {} variations x {episodes} episodes", self.suite.len()));
         let agent = self.load_agent(policy)?;
@@ -498,7 +557,8 @@ impl Run {
         let name = "partition";
         let dir = self.phase_dir(name);
         if self.is_done(name) {
-            return read_json(&dir.join(PARTITION_FILE));
+            let (n, k) = (self.suite.len(), self.cfg.partition.k);
+            return read_checked(&dir.join(PARTITION_FILE), |p: &PartitionRecord| p.check(Some(n), k));
         }
         let p = &self.cfg.partition;
         let selected = self.select(table);
@@ -619,7 +679,11 @@ impl Run {
         if !self.is_done("partition") {
             bail!("{}: the partition phase is not done; specialists come after it", self.dir.display());
         }
-        let part: PartitionRecord = read_json(&self.phase_dir("partition").join(PARTITION_FILE))?;
+        let (n, k) = (self.suite.len(), self.cfg.partition.k);
+        let part: PartitionRecord =
+            read_checked(&self.phase_dir("partition").join(PARTITION_FILE), |p: &PartitionRecord| {
+                p.check(Some(n), k)
+            })?;
         let group = part.groups.get(index).cloned().with_context(|| {
             format!("specialist {index} does not exist (the partition has {} groups)", part.groups.len())
         })?;

@@ -201,6 +201,7 @@ fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
 fn gallery(path: &Path, view: &RunView) -> Result<bool> {
     let Some(p) = &view.partition else { return Ok(false) };
     let suite = view.cfg.suite.load()?;
+    p.check(Some(suite.len()), view.cfg.partition.k).map_err(|e| anyhow::anyhow!("partition.json: {e}"))?;
     let cols = p.groups.iter().map(Vec::len).max().unwrap_or(1).max(1);
     let cell = 150u32;
     let root = BitMapBackend::new(path, (cell * cols as u32 + 90, cell * p.k as u32)).into_drawing_area();
