@@ -8,6 +8,7 @@ pub mod stdout;
 pub mod commands;
 pub mod feature_file;
 pub mod fsio;
+pub mod fuzz_targets;
 pub mod pipeline;
 pub mod report;
 pub mod training;
