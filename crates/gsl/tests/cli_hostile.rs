@@ -42,6 +42,7 @@ fn bad_config_values_fail_at_once_naming_the_key() {
 
 #[test]
 fn huge_sizes_on_the_command_line_are_errors_not_aborts() {
+    err(gsl().args(["env", "rollout", "faucet-0000", "--episodes", "0"]).output().unwrap(), &["--episodes"]);
     err(
         gsl().args(["env", "--suite-size", "18446744073709551615", "list"]).output().unwrap(),
         &["between 1 and 10000"],

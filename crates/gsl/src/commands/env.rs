@@ -134,7 +134,7 @@ pub enum EnvCommand {
         id: String,
         #[arg(long, default_value = "expert")]
         policy: RolloutPolicy,
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         episodes: u64,
         #[arg(long, default_value_t = 0)]
         seed: u64,

@@ -243,7 +243,7 @@ pub struct EvalArgs {
     pub suite: SuiteArgs,
     #[arg(long, value_delimiter = ',')]
     pub variations: Option<Vec<usize>>,
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub episodes: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
