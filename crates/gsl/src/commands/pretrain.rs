@@ -16,9 +16,14 @@ pub struct PretrainArgs {
     pub batch: Option<usize>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &PretrainArgs) -> Result<()> {
+    // Checked before hours of training, not after.
+    crate::fsio::check_output_file(&args.out, args.force)?;
     let mut cfg = PretrainConfig { seed: args.seed, ..PretrainConfig::default() };
     if let Some(s) = args.steps {
         cfg.steps = s;

@@ -597,6 +597,14 @@ impl Run {
         write_atomic(&npy, &npy_bytes(n, d, &flat)?)?;
         write_atomic(&ids_sidecar(&npy), &ids_csv_bytes(&ids))?;
         let points = Points::new(n, d, flat).context("features")?;
+        if p.pca_dims > d.min(n) {
+            // PCA cannot keep more components than there are features or rows.
+            self.progress.say(&format!(
+                "partition: pca_dims = {} is more than the {n} x {d} features allow; keeping {}",
+                p.pca_dims,
+                d.min(n)
+            ));
+        }
         let pcfg = PartitionConfig {
             method: p.method,
             k: p.k,
