@@ -55,6 +55,21 @@ fn header_shape(bytes: &[u8], offset: usize) -> Result<Vec<u64>, String> {
         .collect()
 }
 
+/// A version-1 `.npy` file with the header dictionary `header` (numpy's padding) and `data`
+/// after it, the bytes unchecked: for tests of what a reader does with any header.
+pub fn with_header(header: &str, data: &[u8]) -> Vec<u8> {
+    let mut h = header.to_string();
+    while !(10 + h.len() + 1).is_multiple_of(64) {
+        h.push(' ');
+    }
+    h.push('\n');
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    b.extend_from_slice(h.as_bytes());
+    b.extend_from_slice(data);
+    b
+}
+
 pub fn read(bytes: &[u8]) -> Result<NpyArray, String> {
     let offset = data_offset(bytes)?;
     let dims = header_shape(bytes, offset)?;
@@ -105,18 +120,7 @@ pub fn read(bytes: &[u8]) -> Result<NpyArray, String> {
 mod tests {
     use super::*;
 
-    fn npy(header: &str, data: &[u8]) -> Vec<u8> {
-        let mut h = header.to_string();
-        while !(10 + h.len() + 1).is_multiple_of(64) {
-            h.push(' ');
-        }
-        h.push('\n');
-        let mut b = b"\x93NUMPY\x01\x00".to_vec();
-        b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-        b.extend_from_slice(h.as_bytes());
-        b.extend_from_slice(data);
-        b
-    }
+    use super::with_header as npy;
 
     #[test]
     fn exact_arrays_read_and_bad_ones_are_errors() {

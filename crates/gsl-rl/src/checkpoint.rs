@@ -132,10 +132,16 @@ impl Ppo {
         let path = dir.join(TENSORS_FILE);
         let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
-        // The newest becomes the previous one (a rename: a kill here leaves it to resume from).
+        // The newest is kept as the previous one (a second name for it, renamed into place),
+        // then replaced: a kill at any point leaves a whole newest file.
         if path.exists() {
-            std::fs::rename(&path, dir.join(PREVIOUS_FILE))
-                .map_err(|error| CheckpointError::Write { path: path.clone(), error })?;
+            let err = |error| CheckpointError::Write { path: dir.join(PREVIOUS_FILE), error };
+            let link = dir.join(format!(".{PREVIOUS_FILE}.{}.tmp", std::process::id()));
+            let _ = std::fs::remove_file(&link);
+            std::fs::hard_link(&path, &link)
+                .or_else(|_| std::fs::copy(&path, &link).map(|_| ()))
+                .map_err(err)?;
+            std::fs::rename(&link, dir.join(PREVIOUS_FILE)).map_err(err)?;
         }
         write_atomic(&path, &bytes)?;
         write_atomic(&dir.join(SIDECAR_FILE), json.as_bytes())

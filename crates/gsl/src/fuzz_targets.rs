@@ -44,6 +44,9 @@ pub fn config(data: &[u8]) {
     );
 }
 
+/// A fuzz target's body.
+pub type Target = fn(&[u8]);
+
 /// The targets by name (the `fuzz/corpus/<name>/` folders).
-pub const TARGETS: [(&str, fn(&[u8])); 5] =
+pub const TARGETS: [(&str, Target); 5] =
     [("urdf", urdf), ("obj", obj), ("npy", npy), ("ply", ply), ("config", config)];

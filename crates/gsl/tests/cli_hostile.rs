@@ -87,19 +87,7 @@ fn a_full_stdout_is_a_clear_failure_not_a_panic() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot write to stdout"));
 }
 
-/// An NPY header as numpy writes it, with `data` after it.
-fn npy(header: &str, data: &[u8]) -> Vec<u8> {
-    let mut h = header.to_string();
-    while !(10 + h.len() + 1).is_multiple_of(64) {
-        h.push(' ');
-    }
-    h.push('\n');
-    let mut b = b"\x93NUMPY\x01\x00".to_vec();
-    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-    b.extend_from_slice(h.as_bytes());
-    b.extend_from_slice(data);
-    b
-}
+use gsl_pointcloud::npy::with_header as npy;
 
 #[test]
 fn malformed_npy_and_ply_files_are_errors() {
@@ -147,6 +135,21 @@ fn identical_features_still_make_k_groups() {
     let groups = v["groups"].as_array().unwrap();
     assert_eq!(groups.len(), 2);
     assert!(groups.iter().all(|g| !g.as_array().unwrap().is_empty()), "{v}");
+}
+
+/// Starts `cmd` (a `gsl run` on `run`) and kills it once its generalist has logged `updates`.
+fn kill_after_updates(cmd: &mut std::process::Command, run: &std::path::Path, updates: usize) {
+    let mut child =
+        cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let metrics = run.join("phases/generalist/metrics.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) <= updates
+        && t0.elapsed().as_secs() < 120
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
 }
 
 fn tiny(dir: &std::path::Path) -> std::path::PathBuf {
@@ -287,21 +290,7 @@ fn a_damaged_checkpoint_is_detected_and_the_run_resumes_from_the_one_before() {
 
     // Stop the generalist after a few updates, flip one bit of its newest weights, resume.
     let run = dir.path().join("run");
-    let mut child = gsl()
-        .args(run_args(&run))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let metrics = run.join("phases/generalist/metrics.csv");
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) < 5
-        && t0.elapsed().as_secs() < 120
-    {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    kill_after_updates(gsl().args(run_args(&run)), &run, 4);
     let ckpt = run.join("phases/generalist/checkpoint.safetensors");
     let mut bytes = std::fs::read(&ckpt).unwrap();
     let at = bytes.len() - 100;
@@ -372,21 +361,8 @@ fn a_damaged_metrics_file_stops_the_resume_instead_of_losing_rows() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(dir.path());
     let run = dir.path().join("run");
-    let mut child = gsl()
-        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    kill_after_updates(gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]), &run, 4);
     let metrics = run.join("phases/generalist/metrics.csv");
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) < 5
-        && t0.elapsed().as_secs() < 120
-    {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
     let text = std::fs::read_to_string(&metrics).unwrap();
     let mut lines: Vec<&str> = text.lines().collect();
     lines.remove(2);
