@@ -132,16 +132,13 @@ impl Ppo {
         let path = dir.join(TENSORS_FILE);
         let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
-        // The newest is kept as the previous one (a second name for it, renamed into place),
-        // then replaced: a kill at any point leaves a whole newest file.
+        // The newest is copied to the previous one (a copy, not a second name: damage to one
+        // must not reach the other), then replaced: a kill at any point leaves whole files.
         if path.exists() {
             let err = |error| CheckpointError::Write { path: dir.join(PREVIOUS_FILE), error };
-            let link = dir.join(format!(".{PREVIOUS_FILE}.{}.tmp", std::process::id()));
-            let _ = std::fs::remove_file(&link);
-            std::fs::hard_link(&path, &link)
-                .or_else(|_| std::fs::copy(&path, &link).map(|_| ()))
-                .map_err(err)?;
-            std::fs::rename(&link, dir.join(PREVIOUS_FILE)).map_err(err)?;
+            let copy = dir.join(format!(".{PREVIOUS_FILE}.{}.tmp", std::process::id()));
+            std::fs::copy(&path, &copy).map_err(err)?;
+            std::fs::rename(&copy, dir.join(PREVIOUS_FILE)).map_err(err)?;
         }
         write_atomic(&path, &bytes)?;
         write_atomic(&dir.join(SIDECAR_FILE), json.as_bytes())
