@@ -72,6 +72,10 @@ pub fn with_header(header: &str, data: &[u8]) -> Vec<u8> {
 
 pub fn read(bytes: &[u8]) -> Result<NpyArray, String> {
     let offset = data_offset(bytes)?;
+    // A header longer than the file: npyz would allocate what it claims (found by fuzzing).
+    if offset > bytes.len() {
+        return Err(format!("the .npy header claims {offset} bytes, the file has {}", bytes.len()));
+    }
     let dims = header_shape(bytes, offset)?;
     if dims.iter().try_fold(8u64, |n, &d| n.checked_mul(d)).is_none_or(|b| b > isize::MAX as u64) {
         return Err(format!("shape {dims:?} is too large"));
