@@ -190,12 +190,19 @@ pub(crate) fn read_ply(path: &Path) -> Result<(Vec<Point>, Option<Mesh>), Geomet
         Some(faces) if !faces.is_empty() => {
             let mut tris = Vec::new();
             for (i, f) in faces.iter().enumerate() {
+                let negative = || read(format!("face {i} has a negative vertex index"));
                 let idx: Vec<u32> = match f.get("vertex_indices").or_else(|| f.get("vertex_index")) {
-                    Some(Property::ListInt(v)) => v.iter().map(|&x| x as u32).collect(),
+                    Some(Property::ListInt(v)) => v
+                        .iter()
+                        .map(|&x| u32::try_from(x).map_err(|_| negative()))
+                        .collect::<Result<_, _>>()?,
                     Some(Property::ListUInt(v)) => v.clone(),
                     Some(Property::ListUChar(v)) => v.iter().map(|&x| u32::from(x)).collect(),
                     Some(Property::ListUShort(v)) => v.iter().map(|&x| u32::from(x)).collect(),
-                    Some(Property::ListShort(v)) => v.iter().map(|&x| x as u32).collect(),
+                    Some(Property::ListShort(v)) => v
+                        .iter()
+                        .map(|&x| u32::try_from(x).map_err(|_| negative()))
+                        .collect::<Result<_, _>>()?,
                     _ => return Err(read(format!("face {i} has no vertex_indices list"))),
                 };
                 for k in 1..idx.len().saturating_sub(1) {

@@ -118,6 +118,11 @@ fn malformed_npy_and_ply_files_are_errors() {
         gsl().args(["features", "--objects", p(&objs), "--out", p(&out)]).output().unwrap(),
         &["bad.ply", "vertex 7"],
     );
+    std::fs::write(objs.join("bad.ply"), ply.replace("3 0 1 7", "3 0 1 -1")).unwrap();
+    err(
+        gsl().args(["features", "--objects", p(&objs), "--out", p(&out)]).output().unwrap(),
+        &["bad.ply", "negative vertex index"],
+    );
     assert!(!out.exists());
 }
 
