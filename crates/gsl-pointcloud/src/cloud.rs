@@ -156,10 +156,43 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
 }
 
 /// Vertices (and faces, if any) of a PLY file.
+/// What ply-rs does not check before it trusts a header (found by fuzzing): a number too long
+/// for a u64 panics its parser, and an element count larger than the file could ever hold
+/// would be allocated. Checked here on the header's text.
+fn check_ply_header(bytes: &[u8]) -> Result<(), String> {
+    let end = bytes.windows(10).position(|w| w == b"end_header").ok_or("no end_header line")?;
+    let header = String::from_utf8_lossy(&bytes[..end]);
+    for line in header.lines() {
+        let mut run = String::new();
+        for c in line.chars().chain([' ']) {
+            if c.is_ascii_digit() {
+                run.push(c);
+            } else if !run.is_empty() {
+                if run.parse::<u64>().is_err() {
+                    return Err(format!("header line '{line}': the number {run} is too large"));
+                }
+                run.clear();
+            }
+        }
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if let ["element", _, count] = words.as_slice() {
+            if count.parse::<u64>().is_ok_and(|n| n > bytes.len() as u64) {
+                return Err(format!(
+                    "header line '{line}': more elements than a file of {} bytes holds",
+                    bytes.len()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn read_ply(path: &Path) -> Result<(Vec<Point>, Option<Mesh>), GeometryError> {
     use ply_rs::ply::Property;
     let read = |message: String| GeometryError::Read { path: path.to_owned(), message };
-    let mut f = std::io::BufReader::new(std::fs::File::open(path).map_err(|e| read(e.to_string()))?);
+    let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
+    check_ply_header(&bytes).map_err(read)?;
+    let mut f = std::io::Cursor::new(&bytes);
     let ply = ply_rs::parser::Parser::<ply_rs::ply::DefaultElement>::new()
         .read_ply(&mut f)
         .map_err(|e| read(e.to_string()))?;
