@@ -377,3 +377,27 @@ fn a_damaged_metrics_file_stops_the_resume_instead_of_losing_rows() {
         &["metrics.csv", "damaged at update 2"],
     );
 }
+
+#[test]
+fn degenerate_collision_meshes_are_named_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, obj, needle) in [
+        ("collinear", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "encloses no volume"),
+        ("coincident", "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n", "no extent"),
+    ] {
+        let objs = dir.path().join(name);
+        let thing = objs.join("thing");
+        std::fs::create_dir_all(thing.join("textured_objs")).unwrap();
+        std::fs::write(thing.join("textured_objs/h.obj"), obj).unwrap();
+        std::fs::write(
+            thing.join("mobility.urdf"),
+            r#"<robot name="thing">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="handle"><visual><geometry><mesh filename="textured_objs/h.obj"/></geometry></visual></link>
+  <joint name="hinge" type="revolute"><parent link="base"/><child link="handle"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5"/></joint>
+</robot>"#,
+        )
+        .unwrap();
+        err(gsl().args(["env", "--objects", p(&objs), "list"]).output().unwrap(), &[needle]);
+    }
+}
