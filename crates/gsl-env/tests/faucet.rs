@@ -156,9 +156,10 @@ fn a_seeded_episode_is_bit_identical() {
 
 #[test]
 fn joint_limits_hold_under_pushing() {
-    // The expert keeps pushing towards a target beyond the upper limit for a whole episode.
+    // The target is the upper limit itself, and episodes do not end at success: the expert
+    // keeps pushing ahead of the handle, into the limit, for the whole episode.
     let suite = suite();
-    let cfg = TaskConfig { target_fraction: 1.5, ..TaskConfig::for_agent(AgentKind::Fingertip) };
+    let cfg = TaskConfig { target_fraction: 1.0, ..TaskConfig::for_agent(AgentKind::Fingertip) };
     let mut env = TurnFaucet::new(suite.clone(), cfg);
     for v in [3, 7, 13, 32, 49] {
         env.reset(v as u64, v).unwrap();
@@ -166,11 +167,10 @@ fn joint_limits_hold_under_pushing() {
         let (mut highest, mut lowest) = (f32::MIN, f32::MAX);
         let mut upper = 0.0;
         for _ in 0..200 {
-            let s = env.step(&expert.act(&env)).unwrap();
-            assert!(!s.info.success);
+            env.step(&expert.act(&env)).unwrap();
             let p = env.privileged().unwrap();
-            // target = lower + 1.5 (upper - lower), lower = 0 for the generated suite
-            upper = p.target_angle / 1.5;
+            // target = lower + 1.0 (upper - lower) = upper
+            upper = p.target_angle;
             highest = highest.max(p.angle);
             lowest = lowest.min(p.angle);
         }
