@@ -109,31 +109,23 @@ pub fn run(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// Opens `dir` under its lock: created (and removed again if opening fails) when new, so a
-/// second driver on the same directory fails at once and a failed start leaves nothing behind.
+/// Runs `open` on `dir` under its lock, so a second driver on the same directory fails at
+/// once. A directory this call created is removed again if `open` fails before writing anything
+/// into it (a bad config or objects folder leaves nothing behind); one with results stays.
 fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> Result<(DirLock, T)> {
     let existed = dir.exists();
     if !existed {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let lock = match DirLock::acquire(dir, what) {
-        Ok(l) => l,
-        Err(e) => {
-            if !existed {
-                let _ = std::fs::remove_dir_all(dir);
-            }
-            return Err(e);
+    let cleanup = |e: anyhow::Error| {
+        if !existed && crate::pipeline::only_lock_inside(dir).unwrap_or(false) {
+            let _ = std::fs::remove_dir_all(dir);
         }
+        e
     };
-    match open(dir) {
-        Ok(v) => Ok((lock, v)),
-        Err(e) => {
-            if !existed {
-                let _ = std::fs::remove_dir_all(dir);
-            }
-            Err(e)
-        }
-    }
+    let lock = DirLock::acquire(dir, what).map_err(cleanup)?;
+    let value = open(dir).map_err(cleanup)?;
+    Ok((lock, value))
 }
 
 fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {

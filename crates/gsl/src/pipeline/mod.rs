@@ -57,7 +57,7 @@ fn fnv1a64(bytes: &[u8]) -> String {
 }
 
 /// Whether `dir` holds nothing but its lock file.
-fn only_lock_inside(dir: &Path) -> Result<bool> {
+pub(crate) fn only_lock_inside(dir: &Path) -> Result<bool> {
     let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
     for e in entries {
         if e?.file_name() != lock::LOCK_FILE {
