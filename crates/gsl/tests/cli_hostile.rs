@@ -142,6 +142,21 @@ fn identical_features_still_make_k_groups() {
     assert!(groups.iter().all(|g| !g.as_array().unwrap().is_empty()), "{v}");
 }
 
+/// `objects/thing/`: a base (`base` geometry) and a handle link named `handle` (`handle`
+/// geometry) on one revolute hinge.
+fn one_hinge_object(objects: &std::path::Path, handle: &str, base: &str, handle_geometry: &str) {
+    let thing = objects.join("thing");
+    std::fs::create_dir_all(thing.join("textured_objs")).unwrap();
+    let urdf = format!(
+        r#"<robot name="thing">
+  <link name="base">{base}</link>
+  <link name="{handle}">{handle_geometry}</link>
+  <joint name="hinge" type="revolute"><parent link="base"/><child link="{handle}"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5"/></joint>
+</robot>"#
+    );
+    std::fs::write(thing.join("mobility.urdf"), urdf).unwrap();
+}
+
 /// Starts `cmd` (a `gsl run` on `run`) and kills it once its generalist has logged `updates`.
 fn kill_after_updates(cmd: &mut std::process::Command, run: &std::path::Path, updates: usize) {
     let mut child =
@@ -215,18 +230,13 @@ fn outputs_are_never_written_over_what_they_should_not_replace() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A user's object whose link names climb out of the folder.
-    let objs = d.join("objs/thing");
-    std::fs::create_dir_all(objs.join("textured_objs")).unwrap();
-    std::fs::write(
-        objs.join("mobility.urdf"),
-        r#"<robot name="thing">
-  <link name="base"><visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual></link>
-  <link name="../../../escaped"><visual><geometry><box size="0.02 0.05 0.02"/></geometry></visual></link>
-  <joint name="hinge" type="revolute"><parent link="base"/><child link="../../../escaped"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5"/></joint>
-</robot>"#,
-    )
-    .unwrap();
     let objects = d.join("objs");
+    one_hinge_object(
+        &objects,
+        "../../../escaped",
+        r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>"#,
+        r#"<visual><geometry><box size="0.02 0.05 0.02"/></geometry></visual>"#,
+    );
     let out = d.join("export");
     let o = gsl().args(["env", "--objects", p(&objects), "export", "--out", p(&out)]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -386,18 +396,13 @@ fn degenerate_collision_meshes_are_named_errors_not_panics() {
         ("coincident", "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n", "no extent"),
     ] {
         let objs = dir.path().join(name);
-        let thing = objs.join("thing");
-        std::fs::create_dir_all(thing.join("textured_objs")).unwrap();
-        std::fs::write(thing.join("textured_objs/h.obj"), obj).unwrap();
-        std::fs::write(
-            thing.join("mobility.urdf"),
-            r#"<robot name="thing">
-  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
-  <link name="handle"><visual><geometry><mesh filename="textured_objs/h.obj"/></geometry></visual></link>
-  <joint name="hinge" type="revolute"><parent link="base"/><child link="handle"/><axis xyz="0 0 1"/><limit lower="0" upper="1.5"/></joint>
-</robot>"#,
-        )
-        .unwrap();
+        one_hinge_object(
+            &objs,
+            "handle",
+            r#"<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
+            r#"<visual><geometry><mesh filename="textured_objs/h.obj"/></geometry></visual>"#,
+        );
+        std::fs::write(objs.join("thing/textured_objs/h.obj"), obj).unwrap();
         err(gsl().args(["env", "--objects", p(&objs), "list"]).output().unwrap(), &[needle]);
     }
 }
