@@ -550,14 +550,16 @@ pub fn merge_toml(base: &mut toml::Table, user: toml::Table) {
     }
 }
 
+/// FNV-1a, 64-bit: a fixed, dependency-free fingerprint of short bytes (std's hasher may
+/// change between Rust releases). Not for security.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
+}
+
 /// A named, independent seed derived from the run's root seed (FNV-1a of the name, mixed by
 /// SplitMix64), so adding a phase never shifts another's stream.
 pub fn stream_seed(root: u64, name: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in name.bytes() {
-        h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
-    }
-    let mut z = root ^ h;
+    let mut z = root ^ fnv1a(name.as_bytes());
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)

@@ -47,13 +47,9 @@ struct Marker {
     config_hash: String,
 }
 
-/// FNV-1a, 64-bit: a fixed, dependency-free fingerprint of a small text (not for security;
-/// std's hasher may change between Rust releases).
-fn fnv1a64(bytes: &[u8]) -> String {
-    let h = bytes
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
-    format!("{h:016x}")
+/// The marker's fingerprint of `config.toml`.
+fn config_hash(text: &str) -> String {
+    format!("{:016x}", config::fnv1a(text.as_bytes()))
 }
 
 /// Whether `dir` holds nothing but its lock file.
@@ -323,7 +319,7 @@ impl Run {
         let cfg = if path.exists() {
             let text =
                 std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-            let hash = fnv1a64(text.as_bytes());
+            let hash = config_hash(&text);
             if marker_path.exists() {
                 let marker: Marker = read_json(&marker_path)?;
                 if marker.config_hash != hash {
@@ -358,7 +354,7 @@ impl Run {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
             let text = cfg.to_toml();
             write_atomic(&path, text.as_bytes())?;
-            write_json(&marker_path, &Marker { kind: "run".into(), config_hash: fnv1a64(text.as_bytes()) })?;
+            write_json(&marker_path, &Marker { kind: "run".into(), config_hash: config_hash(&text) })?;
             return Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress });
         };
         let suite = cfg.suite.load()?;
