@@ -89,3 +89,91 @@ pub fn check_output_dir(dir: &Path, force: bool, source: Option<&Path>) -> Resul
         }
     }
 }
+
+/// The first line inside a result file's outer braces: `"crc32": "<8 hex digits>",`, the CRC-32
+/// of the file's text without that line. Written by [`write_json`], verified by [`read_json`].
+const CHECKSUM_PREFIX: &str = "{\n  \"crc32\": \"";
+
+/// Writes `value` (a JSON object) as pretty JSON with its checksum line, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    write_atomic(path, json_with_checksum(value)?.as_bytes())
+}
+
+/// The text [`write_json`] writes.
+pub fn json_with_checksum<T: serde::Serialize>(value: &T) -> Result<String> {
+    let plain = serde_json::to_string_pretty(value)?;
+    let Some(body) = plain.strip_prefix("{\n") else {
+        anyhow::bail!("internal: a result file must hold a non-empty JSON object");
+    };
+    let crc = crc32fast::hash(plain.as_bytes());
+    Ok(format!("{CHECKSUM_PREFIX}{crc:08x}\",\n{body}"))
+}
+
+/// Reads a JSON file written by [`write_json`]: its checksum must match (a file changed by hand
+/// or damaged on disk is an error naming it). A file without a checksum line (written before
+/// checksums) is read as it is.
+pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let plain = verified_json(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    serde_json::from_str(&plain).with_context(|| format!("{}: unreadable", path.display()))
+}
+
+/// `text` without its checksum line, once the checksum matches.
+fn verified_json(text: &str) -> std::result::Result<std::borrow::Cow<'_, str>, String> {
+    let Some(rest) = text.strip_prefix(CHECKSUM_PREFIX) else { return Ok(text.into()) };
+    let (hex, body) = rest
+        .split_once("\",\n")
+        .filter(|(hex, _)| hex.len() == 8)
+        .ok_or("damaged (its checksum line is malformed)")?;
+    let want = u32::from_str_radix(hex, 16).map_err(|_| "damaged (its checksum is not hexadecimal)")?;
+    let plain = format!("{{\n{body}");
+    let got = crc32fast::hash(plain.as_bytes());
+    if got != want {
+        return Err(format!(
+            "checksum mismatch (file says {want:08x}, content gives {got:08x}): changed by hand or damaged; remove the phase's DONE file to redo it"
+        ));
+    }
+    Ok(plain.into())
+}
+
+#[cfg(test)]
+mod checksum_tests {
+    use super::*;
+
+    #[derive(serde::Serialize, serde::Deserialize, PartialEq, Debug)]
+    struct Row {
+        id: String,
+        rate: f64,
+    }
+
+    #[test]
+    fn round_trip_and_detects_one_changed_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("r.json");
+        let row = Row { id: "faucet-0001".into(), rate: 0.25 };
+        write_json(&path, &row).unwrap();
+        assert_eq!(read_json::<Row>(&path).unwrap(), row);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("{\n  \"crc32\": \""), "{text}");
+        // A digit edited: still valid JSON, a different value, caught.
+        std::fs::write(&path, text.replace("0.25", "0.75")).unwrap();
+        let err = read_json::<Row>(&path).unwrap_err().to_string();
+        assert!(err.contains("r.json") && err.contains("checksum mismatch"), "{err}");
+        // A malformed checksum line.
+        std::fs::write(&path, text.replacen("\"crc32\": \"", "\"crc32\": \"zz", 1)).unwrap();
+        assert!(read_json::<Row>(&path).unwrap_err().to_string().contains("damaged"));
+    }
+
+    #[test]
+    fn files_from_before_checksums_still_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.json");
+        std::fs::write(&path, "{\n  \"id\": \"a\",\n  \"rate\": 1.0\n}").unwrap();
+        assert_eq!(read_json::<Row>(&path).unwrap(), Row { id: "a".into(), rate: 1.0 });
+    }
+
+    #[test]
+    fn arrays_are_refused_as_result_files() {
+        assert!(json_with_checksum(&vec![1, 2]).is_err());
+    }
+}

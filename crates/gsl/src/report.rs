@@ -13,8 +13,9 @@ use std::path::Path;
 
 pub mod plots;
 
+/// A result file if it is there and intact (checksum verified); a report shows what it can.
 fn read<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Option<T> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    crate::fsio::read_json(path).ok()
 }
 
 /// One point of a learning curve: (steps, training success rate, mean return).
@@ -90,7 +91,8 @@ impl RunView {
             specialists: (0..cfg.partition.k)
                 .map(|i| read(&phase(&format!("specialist-{i}")).join("result.json")))
                 .collect(),
-            demos: read(&phase("demos").join("demos.json")),
+            demos: read::<crate::pipeline::DemoProvenance>(&phase("demos").join("demos.json"))
+                .map(|d| d.variations),
             final_eval: read::<EvalTable>(&phase("final-eval").join(TABLE_FILE))
                 .filter(|t| t.check(n).is_ok()),
             cfg,

@@ -356,6 +356,18 @@ fn edited_result_files_are_errors_not_panics() {
     t["rows"] = serde_json::json!([]);
     std::fs::write(&table, t.to_string()).unwrap();
     err(gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(), &["table.json", "no rows"]);
+    // A change that leaves the content plausible (a success rate edited by hand) is caught by
+    // the checksum every result file carries.
+    assert!(table_text.starts_with("{\n  \"crc32\": \""), "{table_text}");
+    let at = table_text.find("\"success_rate\": ").expect("a success rate") + "\"success_rate\": ".len();
+    let digit = table_text.as_bytes()[at];
+    let mut edited = table_text.clone().into_bytes();
+    edited[at] = if digit == b'0' { b'1' } else { b'0' };
+    std::fs::write(&table, edited).unwrap();
+    err(
+        gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["table.json", "checksum mismatch"],
+    );
     std::fs::write(&table, &table_text).unwrap();
     std::fs::write(run.join("phases/partition/DONE"), b"").unwrap();
     // More groups than k.

@@ -198,7 +198,7 @@ fn an_experiment_shares_one_generalist_and_tabulates_every_arm() {
     }
     let results: Value =
         serde_json::from_slice(&std::fs::read(exp.join("experiment.json")).unwrap()).unwrap();
-    assert_eq!(results.as_array().unwrap().len(), 4);
+    assert_eq!(results["arms"].as_array().unwrap().len(), 4);
     // Re-running finds everything done and writes the same tables.
     let table = std::fs::read_to_string(exp.join("experiment.md")).unwrap();
     assert!(md.contains(&table));

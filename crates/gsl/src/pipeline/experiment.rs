@@ -6,11 +6,17 @@
 use super::config::{ExecutorKind, RunConfig};
 use super::progress::Progress;
 use super::{Run, RunSummary, DONE_FILE};
-use crate::fsio::write_atomic;
+use crate::fsio::{write_atomic, write_json};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// `experiment.json`: every arm's and seed's summary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExperimentResults {
+    pub arms: Vec<ArmResult>,
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ArmResult {
@@ -92,7 +98,7 @@ pub fn run_experiment(
             results.push(ArmResult { arm: arm.to_string(), seed: base.seed + s, summary });
         }
     }
-    write_atomic(&dir.join("experiment.json"), serde_json::to_string_pretty(&results)?.as_bytes())?;
+    write_json(&dir.join("experiment.json"), &ExperimentResults { arms: results.clone() })?;
     let md = markdown(&base, &results);
     write_atomic(&dir.join("experiment.md"), md.as_bytes())?;
     Ok(md)

@@ -20,7 +20,7 @@ pub mod slurm;
 
 use crate::commands::features::{compute as compute_features, object_surface, Encoder, Geometry};
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
-use crate::fsio::write_atomic;
+use crate::fsio::{read_json, write_atomic, write_json};
 use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
 use anyhow::{bail, Context, Result};
 use config::{stream_seed, EncoderName, RunConfig, Selection};
@@ -208,7 +208,13 @@ pub struct SpecialistRecord {
     pub mean_success: f64,
 }
 
-/// Per-variation provenance of the demo set (`demos/demos.json`).
+/// Provenance of the demo set (`demos/demos.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DemoProvenance {
+    pub variations: Vec<DemoRecord>,
+}
+
+/// Where one variation's demonstrations came from.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DemoRecord {
     pub variation: usize,
@@ -284,15 +290,6 @@ fn read_checked<T: for<'de> Deserialize<'de>>(
         anyhow::anyhow!("{}: damaged ({e}); remove the phase's DONE file to redo it", path.display())
     })?;
     Ok(value)
-}
-
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: unreadable", path.display()))
-}
-
-fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    write_atomic(path, serde_json::to_string_pretty(value)?.as_bytes())
 }
 
 impl Run {
@@ -779,7 +776,7 @@ impl Run {
         }
         std::fs::create_dir_all(&dir)?;
         all.save(&dir.join(DEMOS_FILE))?;
-        write_json(&dir.join("demos.json"), &records)?;
+        write_json(&dir.join("demos.json"), &DemoProvenance { variations: records })?;
         self.mark_done(name)?;
         Ok(all)
     }
