@@ -30,6 +30,16 @@ fn main() {
             format!("{expert:?}").chars().skip(17).take(12).collect::<String>(),
             p.ee.x, p.ee.y, p.ee.z, p.grasp.x, p.grasp.y, p.grasp.z, angle, target, s.reward, env.ik_failures()
         );
+        if t == 0 {
+            println!(
+                "    anchor {:+.3?} axis {:+.3?} radial {:+.3?} tangent {:+.3?} lever_arm {:.3}",
+                p.anchor.to_array(),
+                p.axis.to_array(),
+                p.radial.to_array(),
+                p.tangent.to_array(),
+                p.lever_arm
+            );
+        }
         if std::env::var("QPOS").is_ok() {
             let scene = env.scene().expect("episode");
             let arm = scene.arm().expect("a Panda episode");
@@ -63,7 +73,11 @@ fn main() {
                     if let Some(m) = pair.manifolds().first() {
                         if let Some(pt) = m.points.first() {
                             let w = c1.position().transform_point(pt.local_p1);
-                            print!(" at [{:+.3} {:+.3} {:+.3}]", w.x, w.y, w.z);
+                            let n = m.data.normal;
+                            print!(
+                                " at [{:+.3} {:+.3} {:+.3}] normal [{:+.2} {:+.2} {:+.2}] impulse {:.3} ({} points)",
+                                w.x, w.y, w.z, n.x, n.y, n.z, pt.data.impulse, m.points.len()
+                            );
                         }
                     }
                 }

@@ -34,6 +34,8 @@ pub struct VecStep {
 struct Slot<E> {
     env: E,
     rng: ChaCha8Rng,
+    /// (seed, variation) the current episode was reset with.
+    episode: (u64, usize),
     obs: Vec<f32>,
     ret: f32,
     len: usize,
@@ -83,7 +85,7 @@ impl<E: Env + Send> VecEnv<E> {
             .map(|(i, env)| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(i as u64);
-                Slot { env, rng, obs: Vec::new(), ret: 0.0, len: 0 }
+                Slot { env, rng, episode: (0, 0), obs: Vec::new(), ret: 0.0, len: 0 }
             })
             .collect();
         let schedule = if envs_len > 1 && rayon::current_num_threads() > 1 {
@@ -126,6 +128,7 @@ impl<E: Env + Send> VecEnv<E> {
         let variation = variations[slot.rng.random_range(0..variations.len())];
         let seed = slot.rng.random::<u64>();
         slot.obs = slot.env.reset(seed, variation)?;
+        slot.episode = (seed, variation);
         slot.ret = 0.0;
         slot.len = 0;
         Ok(())
@@ -147,6 +150,12 @@ impl<E: Env + Send> VecEnv<E> {
         let variations = &self.variations;
         self.slots.par_iter_mut().try_for_each(|s| Self::reset_slot(s, variations))?;
         Ok(self.observations())
+    }
+
+    /// The (seed, variation) each environment's current episode was reset with: the same episode
+    /// again is `Env::reset(seed, variation)` on a single environment.
+    pub fn episodes(&self) -> Vec<(u64, usize)> {
+        self.slots.iter().map(|s| s.episode).collect()
     }
 
     /// Current observations, [B × obs_dim].

@@ -436,6 +436,51 @@ impl TaskConfig {
         self.controller.action_dim()
     }
 
+    /// The config for `keys` (`[task]` keys as JSON values): an `agent` among them picks that
+    /// agent's defaults, the other keys go over them, and the result is validated. An unknown key
+    /// or a wrong type is an error naming it.
+    pub fn with_overrides(keys: &serde_json::Map<String, serde_json::Value>) -> Result<TaskConfig, String> {
+        let agent = match keys.get("agent") {
+            None => AgentKind::default(),
+            Some(v) => {
+                let name = v.as_str().ok_or_else(|| format!("agent = {v} is not a string"))?;
+                AgentKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
+                    let valid: Vec<&str> = AgentKind::ALL.iter().map(|k| k.name()).collect();
+                    format!("unknown agent '{name}' (valid: {})", valid.join(", "))
+                })?
+            }
+        };
+        let mut value = serde_json::to_value(TaskConfig::for_agent(agent)).expect("serialisable");
+        let map = value.as_object_mut().expect("a struct");
+        for (k, v) in keys {
+            map.insert(k.clone(), v.clone());
+        }
+        let cfg: TaskConfig = serde_json::from_value(value).map_err(|e| e.to_string())?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The observation and action spaces and the rates (`gsl env spec --json`).
+    pub fn spec(&self) -> serde_json::Value {
+        let obs = self.obs_names();
+        let actions = self.controller.action_names();
+        serde_json::json!({
+            "agent": self.agent.name(),
+            "obs_mode": self.obs.name(),
+            "controller": self.controller.name(),
+            "obs_dim": obs.len(),
+            "obs_names": obs,
+            "action_dim": actions.len(),
+            "action_names": actions,
+            "action_low": -1.0,
+            "action_high": 1.0,
+            "control_hz": self.control_hz,
+            "physics_hz": self.control_hz * self.substeps as f32,
+            "substeps": self.substeps,
+            "max_episode_steps": self.max_steps,
+        })
+    }
+
     /// Names of the observation's components, in order.
     pub fn obs_names(&self) -> Vec<String> {
         let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();

@@ -421,21 +421,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
 fn print_spec(task: &TaskConfig, json: bool) -> Result<()> {
     let obs = task.obs_names();
     let actions = task.controller.action_names();
-    let value = serde_json::json!({
-        "agent": task.agent.name(),
-        "obs_mode": task.obs.name(),
-        "controller": task.controller.name(),
-        "obs_dim": obs.len(),
-        "obs_names": obs,
-        "action_dim": actions.len(),
-        "action_names": actions,
-        "action_low": -1.0,
-        "action_high": 1.0,
-        "control_hz": task.control_hz,
-        "physics_hz": task.control_hz * task.substeps as f32,
-        "substeps": task.substeps,
-        "max_episode_steps": task.max_steps,
-    });
+    let value = task.spec();
     if json {
         outln!("{}", serde_json::to_string_pretty(&value)?)?;
     } else {
