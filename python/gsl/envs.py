@@ -45,7 +45,8 @@ class TurnFaucetEnv(gym.Env):
     draw from; all by default).
 
     `reset(seed=s, options={"variation": v})` starts exactly the episode `gsl env rollout v
-    --seed s --episodes 1` runs; without a variation one is drawn from `variations`. `info` has
+    --seed s --episodes 1` runs, and each unseeded reset after it the next episode of that
+    rollout; without a variation one is drawn from `variations`. `info` has
     `success` (reached the target at this or an earlier step), `variation` and `variation_id`.
     """
 
@@ -82,6 +83,8 @@ class TurnFaucetEnv(gym.Env):
             raise ValueError("variations is empty")
         self.render_mode = None
         self._variation = None
+        self._rollout_seed: Optional[int] = None
+        self._episode = 0
 
     def _index(self, v: Union[int, str, np.integer]) -> int:
         if isinstance(v, str):
@@ -103,12 +106,24 @@ class TurnFaucetEnv(gym.Env):
             variation = self._index(options["variation"])
         else:
             variation = self.variations[int(self.np_random.integers(len(self.variations)))]
-        # A given seed is the episode's seed itself (as in `gsl env rollout`); later episodes
-        # draw theirs from the seeded generator.
-        episode_seed = seed if seed is not None else int(self.np_random.integers(2**63))
-        if not 0 <= episode_seed < 2**64:
-            raise ValueError(f"seed {seed} must be between 0 and 2**64 - 1")
-        obs = self._core.reset(episode_seed, variation)
+        # Episodes number from the last seed given, as `gsl env rollout --seed S` numbers its
+        # episodes: reset(seed=S) then unseeded resets replay that rollout's episodes in order.
+        if seed is not None:
+            if not 0 <= seed < 2**64:
+                raise ValueError(f"seed {seed} must be between 0 and 2**64 - 1")
+            self._rollout_seed, self._episode = int(seed), 0
+        elif self._rollout_seed is None:
+            self._rollout_seed, self._episode = int(self.np_random.integers(2**63)), 0
+        else:
+            self._episode += 1
+        obs = self._core.reset(self._rollout_seed, self._episode, variation)
+        self._variation = variation
+        return obs, {"success": False, "variation": variation, "variation_id": self.variation_ids[variation]}
+
+    def reset_episode(self, env_seed: int, variation: Union[int, str]):
+        """Starts the episode of an environment seed as `TurnFaucetVecEnv.episodes()` reports it."""
+        variation = self._index(variation)
+        obs = self._core.reset_raw(int(env_seed), variation)
         self._variation = variation
         return obs, {"success": False, "variation": variation, "variation_id": self.variation_ids[variation]}
 
@@ -133,8 +148,8 @@ class TurnFaucetVecEnv(VectorEnv):
     episode ended; mask `info["_final_obs"]`), its info in `info["final_info"]`. Environment i
     draws its episodes (variation from `variations`, episode seed) from stream i of the reset
     seed, so results do not depend on the number of threads; `episodes()` tells each one's
-    (seed, variation), the same episode a single `TurnFaucetEnv.reset(seed=..., options=...)`
-    gives. Other arguments as `TurnFaucetEnv`.
+    (environment seed, variation): `TurnFaucetEnv.reset_episode(seed, variation)` on a single
+    environment starts the same episode. Other arguments as `TurnFaucetEnv`.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}

@@ -12,5 +12,5 @@ pub mod pendulum;
 pub mod urdf_xml;
 pub mod vec_env;
 
-pub use env::{Env, EnvError, Step, StepInfo};
+pub use env::{rollout_episode_seed, Env, EnvError, Step, StepInfo};
 pub use vec_env::{EpisodeStats, VecEnv, VecStep};

@@ -76,14 +76,17 @@ impl FaucetEnv {
         spec_dict(py, &self.env.config, self.env.suite())
     }
 
-    /// Starts an episode of `variation` with all randomness from `seed`; the first observation.
+    /// Starts episode `episode` of a rollout seeded with `seed` (the episode `gsl env rollout
+    /// --seed seed` runs as its `episode`-th) on `variation`; the first observation.
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seed: u64,
+        episode: u64,
         variation: usize,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let obs = self.env.reset(seed, variation).map_err(value_error)?;
+        let obs =
+            self.env.reset(gsl_env::rollout_episode_seed(seed, episode), variation).map_err(value_error)?;
         self.expert.reset();
         Ok(PyArray1::from_vec(py, obs))
     }
@@ -115,6 +118,18 @@ impl FaucetEnv {
             return Err(value_error("expert_action() before reset()"));
         }
         Ok(PyArray1::from_vec(py, self.expert.act(&self.env)))
+    }
+
+    /// Starts an episode with `Env::reset`'s own seed (what `FaucetVecEnv.episodes` reports).
+    fn reset_raw<'py>(
+        &mut self,
+        py: Python<'py>,
+        env_seed: u64,
+        variation: usize,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let obs = self.env.reset(env_seed, variation).map_err(value_error)?;
+        self.expert.reset();
+        Ok(PyArray1::from_vec(py, obs))
     }
 }
 
@@ -191,9 +206,35 @@ impl FaucetVecEnv {
         rows(py, obs, self.envs.num_envs(), self.envs.obs_dim())
     }
 
-    /// (seed, variation) of every environment's current episode.
+    /// (environment seed, variation) of every environment's current episode (`Env::reset`'s
+    /// arguments, not a rollout seed).
     fn episodes(&self) -> Vec<(u64, usize)> {
         self.envs.episodes()
+    }
+
+    /// Steps through every [B, action_dim] slice of `actions` ([T, B, action_dim]) without
+    /// returning to Python; the environment steps per second (the Rust figure that `python -m
+    /// gsl.bench` sets Python's stepping against).
+    fn step_many(&mut self, py: Python<'_>, actions: numpy::PyReadonlyArray3<'_, f32>) -> PyResult<f64> {
+        let shape = actions.shape().to_vec();
+        if shape[1..] != [self.envs.num_envs(), self.envs.action_dim()] {
+            return Err(value_error(format!(
+                "actions have shape {shape:?}, expected [T, {}, {}]",
+                self.envs.num_envs(),
+                self.envs.action_dim()
+            )));
+        }
+        let flat = actions.as_slice().map_err(value_error)?.to_vec();
+        let envs = &mut self.envs;
+        let per = shape[1] * shape[2];
+        py.detach(|| {
+            let t = std::time::Instant::now();
+            for chunk in flat.chunks(per) {
+                envs.step(chunk)?;
+            }
+            Ok::<f64, gsl_env::EnvError>((shape[0] * shape[1]) as f64 / t.elapsed().as_secs_f64())
+        })
+        .map_err(value_error)
     }
 
     fn step<'py>(
