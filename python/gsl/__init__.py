@@ -4,13 +4,15 @@ task partitioning of Generalist-Specialist Learning.
     import gymnasium as gym, gsl
     env = gym.make("gsl/TurnFaucet-v0")                      # the Panda task, ManiSkill2's obs
     envs = gym.make_vec("gsl/TurnFaucet-v0", num_envs=8, vectorization_mode="vector_entry_point")
-    groups = gsl.partition(features, k=4)["groups"]
+    ids, feats = gsl.features(encoder="pointnet2")           # the built-in 60 faucets
+    groups = gsl.partition(feats, k=4, ids=ids)["groups"]
 """
 
 import gymnasium as _gym
 
 from gsl._gsl import __version__
 from gsl.envs import TurnFaucetEnv, TurnFaucetVecEnv
+from gsl.featurize import features
 from gsl.partitioning import partition
 
 ENV_ID = "gsl/TurnFaucet-v0"
@@ -25,4 +27,4 @@ if ENV_ID not in _gym.registry:
         disable_env_checker=False,
     )
 
-__all__ = ["ENV_ID", "TurnFaucetEnv", "TurnFaucetVecEnv", "partition", "__version__"]
+__all__ = ["ENV_ID", "TurnFaucetEnv", "TurnFaucetVecEnv", "features", "partition", "__version__"]

@@ -43,3 +43,32 @@ def test_bad_input_raises_value_error_with_the_rust_message():
         gsl.partition(np.zeros(5), 2)
     with pytest.raises(ValueError, match="zero L2 norm"):
         gsl.partition(np.zeros((6, 3)), 2)
+
+
+@pytest.mark.parametrize("encoder", ["shape-hist", "pointnet2"])
+def test_features_equal_the_cli(gsl_cli, tmp_path, encoder):
+    import subprocess
+
+    from conftest import gsl_binary
+
+    out = tmp_path / "f.npy"
+    subprocess.run(
+        [gsl_binary(), "features", "--suite", "faucet", "--suite-size", "6", "--encoder", encoder,
+         "--points", "2000", "--seed", "4", "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    ids, x = gsl.features(suite_size=6, encoder=encoder, points=2000, seed=4)
+    assert ids == (tmp_path / "f.ids.csv").read_text().split()[1:]  # after the "id" header
+    assert x.dtype == np.float64 and x.shape[0] == 6
+    assert np.array_equal(x, np.load(out))
+    # The pipeline's use: features straight into the partition.
+    assert sorted(sum(gsl.partition(x, 2, ids=ids)["groups"], [])) == sorted(ids)
+
+
+def test_features_bad_input():
+    with pytest.raises(ValueError, match="unknown encoder 'pointnet3'"):
+        gsl.features(suite_size=4, encoder="pointnet3")
+    with pytest.raises(ValueError, match="between 16 and 1,000,000"):
+        gsl.features(suite_size=4, points=3)
+    with pytest.raises(ValueError, match="cannot read|no objects"):
+        gsl.features(objects="/nonexistent/dir")

@@ -307,11 +307,47 @@ fn partition<'py>(
     Ok(dict)
 }
 
+/// `gsl.features`' core: (ids, [n, d] float64 features) of the built-in suite or a folder's
+/// objects, computed as `gsl features` computes them (the same numbers it writes to its .npy).
+#[pyfunction]
+#[pyo3(signature = (objects = None, objects_meta = None, suite_size = 60, suite_seed = 0, encoder = "pointnet2", weights = None, points = 10_000, seed = 0))]
+#[allow(clippy::too_many_arguments)]
+fn features<'py>(
+    py: Python<'py>,
+    objects: Option<&str>,
+    objects_meta: Option<&str>,
+    suite_size: usize,
+    suite_seed: u64,
+    encoder: &str,
+    weights: Option<&str>,
+    points: usize,
+    seed: u64,
+) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>)> {
+    let encoder: gsl::features::Encoder = encoder.parse().map_err(value_error)?;
+    // As `gsl features`: a suite (built-in, or a folder read through its metadata) is sampled
+    // from its simulated objects; a plain folder may also hold meshes and point clouds.
+    let items = match (objects, objects_meta) {
+        (Some(dir), None) => {
+            gsl::features::objects_in(std::path::Path::new(dir)).map_err(|e| value_error(format!("{e:#}")))?
+        }
+        _ => gsl::features::suite_objects(&*load_suite(suite_size, suite_seed, objects, objects_meta)?),
+    };
+    let weights = weights.map(std::path::PathBuf::from);
+    let feats = py
+        .detach(|| gsl::features::compute(&items, encoder, weights.as_deref(), points, seed))
+        .map_err(|e| value_error(format!("{e:#}")))?;
+    let (n, d) = (feats.len(), feats.first().map_or(0, Vec::len));
+    let flat: Vec<f64> = feats.iter().flatten().map(|&v| f64::from(v)).collect();
+    let ids = items.into_iter().map(|(id, _)| id).collect();
+    Ok((ids, PyArray1::from_vec(py, flat).reshape([n, d])?))
+}
+
 #[pymodule]
 fn _gsl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<FaucetEnv>()?;
     m.add_class::<FaucetVecEnv>()?;
     m.add_function(wrap_pyfunction!(partition, m)?)?;
+    m.add_function(wrap_pyfunction!(features, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

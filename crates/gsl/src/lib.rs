@@ -7,6 +7,7 @@
 pub mod stdout;
 pub mod commands;
 pub mod feature_file;
+pub mod features;
 pub mod fsio;
 pub mod fuzz_targets;
 pub mod pipeline;

@@ -141,10 +141,7 @@ pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {
         c.generalist.steps,
         c.partition.k,
         c.partition.method,
-        match c.partition.encoder {
-            crate::pipeline::config::EncoderName::Pointnet2 => "PointNet++",
-            crate::pipeline::config::EncoderName::ShapeHist => "shape-histogram",
-        },
+        c.partition.encoder.display_name(),
         if c.partition.pca_dims == 0 { "off".to_string() } else { c.partition.pca_dims.to_string() },
         c.specialist.steps,
         c.finetune.steps,

@@ -325,13 +325,9 @@ pub fn ppo_step_ms(obs_dim: usize, act_dim: usize) -> Result<f64> {
 pub fn run(args: &BenchArgs) -> Result<()> {
     match &args.target {
         BenchTarget::Features { weights } => {
-            use super::features::{compute, Encoder, Geometry};
+            use crate::features::{compute, suite_objects, Encoder};
             let suite = gsl_env::faucet::FaucetSuite::builtin(60, 0).map_err(anyhow::Error::msg)?;
-            let objects: Vec<(String, Geometry)> = suite
-                .variations
-                .iter()
-                .map(|v| (v.id.clone(), Geometry::Surface(super::features::object_surface(&v.object))))
-                .collect();
+            let objects = suite_objects(&suite);
             let mut runs = vec![
                 ("shape-hist", Encoder::ShapeHist, None),
                 ("pointnet2 (built-in weights)", Encoder::Pointnet2, None),

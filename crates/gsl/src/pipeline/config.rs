@@ -1,6 +1,7 @@
 //! The configuration of a GSL run: one TOML file, every field with a default, unknown keys
 //! rejected with their name. `RunConfig::preset` gives the two built-in starting points.
 
+use crate::features::Encoder;
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig};
 use gsl_partition::Method;
@@ -27,16 +28,6 @@ pub enum Selection {
     BelowMedian,
     /// Every variation.
     All,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum EncoderName {
-    /// PointNet++ SSG with the built-in weights (pre-trained by `gsl pretrain-encoder`).
-    #[default]
-    Pointnet2,
-    /// Hand-made shape-distribution histograms.
-    ShapeHist,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -113,7 +104,7 @@ pub struct PartitionSection {
     pub method: Method,
     /// Number of specialists.
     pub k: usize,
-    pub encoder: EncoderName,
+    pub encoder: Encoder,
     /// Precomputed features (.npy with its .ids.csv, or .csv with an id column) with a row for
     /// every selected variation's id, instead of the encoder ("" = compute with `encoder`).
     pub features: PathBuf,
@@ -133,7 +124,7 @@ impl Default for PartitionSection {
             selection: Selection::BelowMedian,
             method: Method::BalancedGreedy,
             k: 4,
-            encoder: EncoderName::Pointnet2,
+            encoder: Encoder::Pointnet2,
             features: PathBuf::new(),
             points: 10_000,
             normalize: true,

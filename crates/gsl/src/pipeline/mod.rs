@@ -18,12 +18,12 @@ pub mod lock;
 pub mod progress;
 pub mod slurm;
 
-use crate::commands::features::{compute as compute_features, object_surface, Encoder, Geometry};
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
+use crate::features::{compute as compute_features, object_surface, Geometry};
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
 use anyhow::{bail, Context, Result};
-use config::{stream_seed, EncoderName, RunConfig, Selection};
+use config::{stream_seed, RunConfig, Selection};
 use gsl_env::faucet::{FaucetSuite, TurnFaucet};
 use gsl_env::VecEnv;
 use gsl_partition::{PartitionConfig, Points};
@@ -570,10 +570,7 @@ impl Run {
                 Selection::BelowMedian => "below the median",
                 Selection::All => "(all)",
             },
-            match p.encoder {
-                EncoderName::Pointnet2 => "PointNet++",
-                EncoderName::ShapeHist => "shape-histogram",
-            },
+            p.encoder.display_name(),
             p.method,
             p.k
         ));
@@ -639,12 +636,8 @@ impl Run {
                 (var.id.clone(), Geometry::Surface(object_surface(&var.object)))
             })
             .collect();
-        let encoder = match p.encoder {
-            EncoderName::Pointnet2 => Encoder::Pointnet2,
-            EncoderName::ShapeHist => Encoder::ShapeHist,
-        };
         let feats =
-            compute_features(&objects, encoder, None, p.points, stream_seed(self.cfg.seed, "features"))?;
+            compute_features(&objects, p.encoder, None, p.points, stream_seed(self.cfg.seed, "features"))?;
         Ok(feats.into_iter().map(|f| f.into_iter().map(f64::from).collect()).collect())
     }
 

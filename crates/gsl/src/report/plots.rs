@@ -222,7 +222,7 @@ fn gallery(path: &Path, view: &RunView) -> Result<bool> {
         for (j, &v) in members.iter().enumerate() {
             let area = &cells[g * cols + j];
             let Some(var) = suite.variations.get(v) else { continue };
-            let mesh = crate::commands::features::object_surface(&var.object);
+            let mesh = crate::features::object_surface(&var.object);
             let Ok(pts) = gsl_pointcloud::sample_surface(&mesh, 1500, v as u64) else { continue };
             let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
             for q in &pts {
