@@ -12,4 +12,5 @@ pub mod fsio;
 pub mod fuzz_targets;
 pub mod pipeline;
 pub mod report;
+pub mod tensorboard;
 pub mod training;

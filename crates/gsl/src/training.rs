@@ -142,6 +142,8 @@ pub fn train_loop<E: Env + Send>(
     let metrics_path = dir.join(METRICS_FILE);
     let mut metrics = metrics_upto(&metrics_path, ppo.update)?;
     write_atomic(&metrics_path, metrics.as_bytes())?;
+    // TensorBoard's copy, rebuilt from the rows kept, then appended to row by row.
+    let mut tb = crate::tensorboard::EventWriter::start(dir, &metrics)?;
     let LoopExtras { demos, plateau } = extras;
     let mut returns = returns_in(&metrics);
     let mut all = Vec::new();
@@ -161,9 +163,11 @@ pub fn train_loop<E: Env + Send>(
         })?;
         // Metrics first: a kill before the checkpoint lands leaves a row that the resumed run
         // drops (metrics_upto) and writes again, identically.
-        metrics.push_str(&metrics_row(&stats));
+        let row = metrics_row(&stats);
+        metrics.push_str(&row);
         metrics.push('\n');
         write_atomic(&metrics_path, metrics.as_bytes())?;
+        tb.append_row(&row)?;
         ppo.save(dir, task.clone())?;
         returns.push(stats.mean_return.unwrap_or(returns.last().copied().unwrap_or(0.0)));
         on_update(&stats);
