@@ -9,6 +9,7 @@ pub mod env;
 pub mod faucet;
 pub mod panda;
 pub mod pendulum;
+pub mod render;
 pub mod urdf_xml;
 pub mod vec_env;
 

@@ -14,3 +14,4 @@ pub mod pipeline;
 pub mod report;
 pub mod tensorboard;
 pub mod training;
+pub mod video;

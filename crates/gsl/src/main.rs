@@ -1,5 +1,5 @@
 use clap::{Parser, Subcommand};
-use gsl::commands::{bench, env, features, partition, pretrain, run, train};
+use gsl::commands::{bench, env, features, partition, pretrain, render, run, train};
 use std::process::ExitCode;
 
 /// Generalist–Specialist Learning with point-cloud feature-based task partitioning.
@@ -25,7 +25,7 @@ enum Command {
     },
     /// Split variations into k groups by their features (random, k-means or balanced).
     Partition(partition::PartitionArgs),
-    /// The TurnFaucet suite: list, info, export, rollout.
+    /// The TurnFaucet suite: list, info, spec, render, export, rollout.
     Env(env::EnvArgs),
     /// Point-cloud features of every object, for `gsl partition`.
     Features(features::FeaturesArgs),
@@ -35,6 +35,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Per-variation success rates of a trained faucet policy.
     Eval(train::EvalArgs),
+    /// Watch a policy (a checkpoint, the expert or random actions) on one faucet: an animated GIF.
+    Render(render::RenderArgs),
     /// Measure the speed of our hot paths.
     Bench(bench::BenchArgs),
 }
@@ -60,6 +62,7 @@ fn main() -> ExitCode {
         Command::PretrainEncoder(args) => pretrain::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => train::run_eval(args),
+        Command::Render(args) => render::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

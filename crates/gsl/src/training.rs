@@ -212,6 +212,12 @@ pub enum EvalMode {
 /// Success rate of the policy on each variation over `episodes` seeded episodes in both modes
 /// (episode e of variation v uses env seed hash(seed, v, e) in both; sampled actions draw from a
 /// stream of the same seed), variations in parallel. `mode` picks the headline `success_rate`.
+/// The environment seed of evaluation episode `e` of variation `v` (both modes use it; its
+/// sampled actions draw from stream 1 of a generator seeded with it).
+pub fn eval_episode_seed(seed: u64, v: usize, e: u64) -> u64 {
+    seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e
+}
+
 pub fn evaluate(
     agent: &gsl_rl::Agent,
     suite: Arc<FaucetSuite>,
@@ -229,7 +235,7 @@ pub fn evaluate(
             let mut run_mode = |m: EvalMode| -> Result<ModeEval> {
                 let (mut ok, mut ret) = (0u64, 0.0f64);
                 for e in 0..episodes {
-                    let episode_seed = seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e;
+                    let episode_seed = eval_episode_seed(seed, v, e);
                     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(episode_seed);
                     rng.set_stream(1);
                     let mut obs = env.reset(episode_seed, v)?;

@@ -616,6 +616,18 @@ impl TurnFaucet {
     }
 
     /// The current angle of the target joint and its target (None before the first reset).
+    /// The id of the episode's variation (None before the first reset).
+    pub fn variation_id(&self) -> Option<&str> {
+        let ep = self.episode.as_ref()?;
+        Some(self.suite.variations[ep.variation].id.as_str())
+    }
+
+    /// The scene body of the episode's target handle (None before the first reset).
+    pub fn target_body(&self) -> Option<usize> {
+        let ep = self.episode.as_ref()?;
+        Some(ep.scene.plan.joints[ep.handle.joint].child_body)
+    }
+
     pub fn target_joint(&self) -> Option<(f32, f32)> {
         let ep = self.episode.as_ref()?;
         Some((ep.scene.joint_state(ep.handle.joint).0, ep.target_angle))

@@ -76,7 +76,24 @@ pub struct Arm {
     pub drive: DriveParams,
 }
 
+/// Body b holds model link b, and body 7 also the hand; bodies 8, 9 the fingers.
+const BODY_LINKS: [&[usize]; 10] =
+    [&[0], &[1], &[2], &[3], &[4], &[5], &[6], &[7, HAND], &[LEFT_FINGER], &[RIGHT_FINGER]];
+
 impl Arm {
+    /// Every model link's world pose now: (link index into `PandaModel::links`, pose).
+    pub fn link_poses(&self, world: &PhysicsWorld) -> Vec<(usize, Isometry3<f64>)> {
+        let m = PandaModel::get();
+        let mut out = Vec::new();
+        for (b, links) in BODY_LINKS.iter().enumerate() {
+            let body = pose_f64(world.bodies[self.bodies[b]].position());
+            for &l in links.iter() {
+                out.push((l, if l == HAND { body * m.link7_to_hand } else { body }));
+            }
+        }
+        out
+    }
+
     /// Adds the robot at `base` with joint positions `qpos` (drive targets there too).
     pub fn insert(
         world: &mut PhysicsWorld,
@@ -89,9 +106,7 @@ impl Arm {
         let m = PandaModel::get();
         let mut bodies = Vec::new();
         let mut finger_colliders: [Vec<ColliderHandle>; 2] = [Vec::new(), Vec::new()];
-        // Body b holds model link b, and body 7 also the hand; bodies 8, 9 the fingers.
-        let body_links: [&[usize]; 10] =
-            [&[0], &[1], &[2], &[3], &[4], &[5], &[6], &[7, HAND], &[LEFT_FINGER], &[RIGHT_FINGER]];
+        let body_links = BODY_LINKS;
         let rest_links = m.arm_link_poses(&[0.0; ARM_DOF]);
         for (b, links) in body_links.iter().enumerate() {
             let builder = if b == 0 { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };

@@ -48,6 +48,9 @@ pub struct LinkModel {
     pub name: String,
     pub inertial: Inertial,
     pub collision: Vec<(Isometry3<f64>, CollisionShape)>,
+    /// The same shapes as triangle meshes in the link's frame (the STL itself, not its hull),
+    /// for drawing.
+    pub meshes: Vec<(Isometry3<f64>, crate::faucet::TriMesh)>,
 }
 
 /// A moving joint of the chain: child frame = parent frame · origin · motion(axis, q).
@@ -88,10 +91,14 @@ fn pose(p: &crate::urdf_xml::Pose) -> Isometry3<f64> {
     )
 }
 
-fn stl_vertices(bytes: &[u8]) -> Vec<[f32; 3]> {
+/// A vendored STL as a triangle mesh.
+fn stl_mesh(bytes: &[u8]) -> crate::faucet::TriMesh {
     let mut cursor = std::io::Cursor::new(bytes);
     let mesh = stl_io::read_stl(&mut cursor).expect("vendored STL parses");
-    mesh.vertices.iter().map(|v| v.0).collect()
+    crate::faucet::TriMesh {
+        vertices: mesh.vertices.iter().map(|v| v.0).collect(),
+        triangles: mesh.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect(),
+    }
 }
 
 impl PandaModel {
@@ -116,10 +123,13 @@ impl PandaModel {
                 com: pose(&li.origin),
                 inertia: [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]],
             };
-            let mut collision = Vec::new();
+            let (mut collision, mut meshes) = (Vec::new(), Vec::new());
             for c in &l.collisions {
-                let shape = match &c.geometry {
-                    Geometry::Box { size } => CollisionShape::Cuboid(size.map(|s| (s / 2.0) as f32)),
+                let (shape, mesh) = match &c.geometry {
+                    Geometry::Box { size } => (
+                        CollisionShape::Cuboid(size.map(|s| (s / 2.0) as f32)),
+                        crate::faucet::TriMesh::cuboid(size.map(|s| s as f32)),
+                    ),
                     Geometry::Mesh { filename, .. } => {
                         let file = filename.rsplit('/').next().unwrap_or(filename);
                         let bytes = MESHES
@@ -127,13 +137,15 @@ impl PandaModel {
                             .find(|(n, _)| *n == file)
                             .ok_or_else(|| format!("mesh {filename} not vendored"))?
                             .1;
-                        CollisionShape::Hull(stl_vertices(bytes))
+                        let mesh = stl_mesh(bytes);
+                        (CollisionShape::Hull(mesh.vertices.clone()), mesh)
                     }
                     other => return Err(format!("link {name}: unexpected collision geometry {other:?}")),
                 };
                 collision.push((pose(&c.origin), shape));
+                meshes.push((pose(&c.origin), mesh));
             }
-            Ok(LinkModel { name: name.into(), inertial, collision })
+            Ok(LinkModel { name: name.into(), inertial, collision, meshes })
         };
         let moving = |name: &str| -> Result<JointModel, String> {
             let j = joint(name)?;

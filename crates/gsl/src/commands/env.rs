@@ -128,6 +128,23 @@ pub enum EnvCommand {
         #[arg(long)]
         force: bool,
     },
+    /// A picture of one variation at the start of an episode (the robot at its rest pose).
+    Render {
+        id: String,
+        /// PNG file to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 512)]
+        size: usize,
+        #[arg(long, value_enum, default_value = "closeup")]
+        camera: crate::video::CameraChoice,
+        /// Episode seed (the object's pose noise, the arm's joint noise).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Replace --out if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Run a policy on one variation (or `all`) and report success rate, return and length.
     Rollout {
         /// A variation id, or `all` for every variation and a per-family summary.
@@ -171,7 +188,7 @@ pub struct RolloutReport {
     pub mean_length: f64,
 }
 
-fn find(suite: &FaucetSuite, id: &str) -> Result<usize> {
+pub fn find(suite: &FaucetSuite, id: &str) -> Result<usize> {
     suite.index_of(id).with_context(|| {
         let ids: Vec<&str> = suite.variations.iter().map(|v| v.id.as_str()).collect();
         let shown = if ids.len() > 6 {
@@ -262,6 +279,16 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     )?;
                 }
             }
+        }
+        EnvCommand::Render { id, out, size, camera, seed, force } => {
+            crate::fsio::check_output_file(out, *force)?;
+            let variation = find(&suite, id)?;
+            let mut env = TurnFaucet::new(Arc::new(suite), task.clone());
+            env.reset(*seed, variation)?;
+            let cam = camera.camera(&env);
+            let frame = crate::video::still(&env, &cam, *size, &crate::video::caption(&env, 0, None, false))?;
+            crate::video::write(out, &[frame], 0)?;
+            outln!("wrote {}", out.display())?;
         }
         EnvCommand::Info { id, json } => {
             let v = &suite.variations[find(&suite, id)?];

@@ -3,5 +3,6 @@ pub mod env;
 pub mod features;
 pub mod partition;
 pub mod pretrain;
+pub mod render;
 pub mod run;
 pub mod train;

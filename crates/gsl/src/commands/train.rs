@@ -254,17 +254,19 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
-pub fn run_eval(args: &EvalArgs) -> Result<()> {
-    let (agent, sidecar) = gsl_rl::checkpoint::load_agent(&args.checkpoint)?;
+/// A faucet policy and the task it was trained on: a `gsl train` output (its `config.toml`) or a
+/// pipeline phase directory (`RUN/phases/NAME`, its run's config); checked against the suite's
+/// observation and action sizes.
+pub fn load_faucet_policy(
+    checkpoint: &Path,
+    suite: &Arc<FaucetSuite>,
+) -> Result<(gsl_rl::Agent, TaskConfig)> {
+    let (agent, sidecar) = gsl_rl::checkpoint::load_agent(checkpoint)?;
     if sidecar.task.get("env").and_then(|e| e.as_str()) == Some("pendulum") {
-        bail!(
-            "{}: a Pendulum policy; `gsl eval` evaluates faucet policies per variation",
-            args.checkpoint.display()
-        );
+        bail!("{}: a Pendulum policy, not a faucet policy", checkpoint.display());
     }
-    let config_path = args.checkpoint.join("config.toml");
-    // A pipeline phase directory (RUN/phases/NAME) keeps no config of its own: its run's.
-    let run_config = args.checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
+    let config_path = checkpoint.join("config.toml");
+    let run_config = checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
     let cfg = match (std::fs::read_to_string(&config_path), std::fs::read_to_string(&run_config)) {
         (Ok(t), _) => {
             TrainConfig::parse_saved(&t).with_context(|| format!("{}: unreadable", config_path.display()))?
@@ -276,20 +278,25 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         }
         _ => TrainConfig::default(),
     };
-    let suite = Arc::new(args.suite.load()?);
     let probe = TurnFaucet::new(suite.clone(), cfg.task.clone());
     if (agent.obs_dim(), agent.act_dim()) != (probe.obs_dim(), probe.action_dim()) {
         bail!(
             "{}: policy for observations {} / actions {}, but the faucet task has {} / {}",
-            args.checkpoint.display(),
+            checkpoint.display(),
             agent.obs_dim(),
             agent.act_dim(),
             probe.obs_dim(),
             probe.action_dim()
         );
     }
+    Ok((agent, cfg.task))
+}
+
+pub fn run_eval(args: &EvalArgs) -> Result<()> {
+    let suite = Arc::new(args.suite.load()?);
+    let (agent, task) = load_faucet_policy(&args.checkpoint, &suite)?;
     let variations = select(&suite, &args.variations)?;
-    let table = evaluate(&agent, suite, &cfg.task, &variations, args.episodes, args.seed, args.mode)?;
+    let table = evaluate(&agent, suite, &task, &variations, args.episodes, args.seed, args.mode)?;
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&table)?)?;
     } else {
