@@ -22,10 +22,26 @@ impl Camera {
     /// ManiSkill2's render camera for TurnFaucet: the whole robot and faucet.
     pub const OVERVIEW: Camera = Camera { eye: [-1.3, 0.6, 0.6], target: [0.0, 0.0, 0.4], fov_y: 1.0 };
 
-    /// Close to the faucet, from the robot's side and above.
-    pub fn closeup(focus: [f32; 3]) -> Camera {
+    /// Close to the faucet, in front of it (`front`: the horizontal direction its front faces,
+    /// where the agent comes from), a little to the side and above.
+    pub fn closeup(focus: [f32; 3], front: [f32; 2]) -> Camera {
+        let side = [front[1], -front[0]];
         let target = [focus[0], focus[1], focus[2] + 0.06];
-        Camera { eye: [focus[0] - 0.55, focus[1] + 0.35, focus[2] + 0.4], target, fov_y: 0.9 }
+        let eye = [
+            focus[0] + 0.55 * front[0] + 0.35 * side[0],
+            focus[1] + 0.55 * front[1] + 0.35 * side[1],
+            focus[2] + 0.4,
+        ];
+        Camera { eye, target, fov_y: 0.9 }
+    }
+
+    /// The faucet with the robot beside it: from the robot's left, a little above the faucet.
+    pub fn scene(focus: [f32; 3]) -> Camera {
+        Camera {
+            eye: [focus[0] + 0.15, focus[1] + 1.35, 0.75],
+            target: [focus[0] - 0.3, focus[1], 0.28],
+            fov_y: 0.85,
+        }
     }
 
     /// Pixel coordinates (x right, y down) and camera depth of a world point, if in front.
@@ -192,6 +208,13 @@ pub fn rasterize(triangles: &[Triangle], camera: &Camera, width: usize, height: 
 /// The scene of `env` now, as `camera` sees it.
 pub fn render(env: &TurnFaucet, camera: &Camera, width: usize, height: usize) -> Frame {
     rasterize(&scene_triangles(env), camera, width, height)
+}
+
+/// The horizontal direction the faucet's front faces in this task (the generator's faucets face
+/// −y before the task's `object_yaw` turns them).
+pub fn faucet_front(env: &TurnFaucet) -> [f32; 2] {
+    let yaw = env.config.object_yaw;
+    [yaw.sin(), -yaw.cos()]
 }
 
 /// The middle of the faucet's bounding box now (what the close-up camera looks at).

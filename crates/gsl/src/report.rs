@@ -121,9 +121,89 @@ fn stats_row(name: &str, s: &SuccessStats) -> String {
 pub fn write(dir: &Path) -> Result<String> {
     let view = RunView::read(dir)?;
     let plots = plots::draw_all(dir, &view)?;
-    let md = markdown(&view, &plots);
+    let episodes = episode_gifs(dir, &view)?;
+    let mut md = markdown(&view, &plots);
+    if !episodes.is_empty() {
+        md.push_str(&episodes_markdown(&episodes, view.cfg.eval.mode));
+    }
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(md)
+}
+
+/// One group's episode pictures: the faucet, then the GIF files of the generalist's and the
+/// specialist's episode on it (None where that policy is not trained yet).
+pub struct GroupEpisodes {
+    pub group: usize,
+    pub faucet: String,
+    pub generalist: Option<String>,
+    pub specialist: Option<String>,
+}
+
+/// Small GIFs (160 px, every 4th step) of the generalist and each finished specialist on the
+/// first faucet of its group, in the run's evaluation mode and its first evaluation episode.
+fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
+    let Some(p) = &view.partition else { return Ok(Vec::new()) };
+    let suite = std::sync::Arc::new(view.cfg.suite.load()?);
+    let mut env = gsl_env::faucet::TurnFaucet::new(suite.clone(), view.cfg.task.clone());
+    let done = |name: &str| dir.join("phases").join(name).join(DONE_FILE).exists();
+    let mut out = Vec::new();
+    for (g, members) in p.groups.iter().enumerate() {
+        let Some(&v) = members.first() else { continue };
+        let Some(var) = suite.variations.get(v) else { continue };
+        let mut gif = |phase: &str, file: String| -> Result<Option<String>> {
+            if !done(phase) {
+                return Ok(None);
+            }
+            let (agent, _) = gsl_rl::checkpoint::load_agent(&dir.join("phases").join(phase))?;
+            let seed = crate::training::eval_episode_seed(view.cfg.seed, v, 0);
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+            rng.set_stream(1);
+            let mode = view.cfg.eval.mode;
+            let (frames, _) = crate::video::record_episode(
+                &mut env,
+                seed,
+                v,
+                crate::video::CameraChoice::Closeup,
+                160,
+                4,
+                |_, obs| match mode {
+                    crate::training::EvalMode::Deterministic => agent.act_deterministic(obs),
+                    crate::training::EvalMode::Stochastic => agent.act_stochastic(obs, &mut rng),
+                },
+            )?;
+            let delay = (4000.0 / view.cfg.task.control_hz) as u32;
+            crate::video::write(&dir.join(&file), &frames, delay)?;
+            Ok(Some(file))
+        };
+        let generalist = gif("generalist", format!("group-{g}-generalist.gif"))?;
+        let specialist = gif(&format!("specialist-{g}"), format!("group-{g}-specialist.gif"))?;
+        out.push(GroupEpisodes { group: g, faucet: var.id.clone(), generalist, specialist });
+    }
+    Ok(out)
+}
+
+fn episodes_markdown(groups: &[GroupEpisodes], mode: crate::training::EvalMode) -> String {
+    let mut s = format!(
+        "## Episodes
+
+The first evaluation episode on each group's first faucet ({} actions, every 4th step).
+
+| group | faucet | generalist | specialist |
+|---|---|---|---|
+",
+        match mode {
+            crate::training::EvalMode::Deterministic => "mean",
+            crate::training::EvalMode::Stochastic => "sampled",
+        }
+    );
+    let img =
+        |f: &Option<String>| f.as_ref().map_or("(not trained yet)".to_string(), |f| format!("![]({f})"));
+    for g in groups {
+        let _ =
+            writeln!(s, "| {} | {} | {} | {} |", g.group, g.faucet, img(&g.generalist), img(&g.specialist));
+    }
+    s.push('\n');
+    s
 }
 
 pub fn markdown(v: &RunView, plots: &[(String, String)]) -> String {

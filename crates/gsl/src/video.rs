@@ -15,7 +15,9 @@ pub enum CameraChoice {
     /// Near the faucet, from the robot's side.
     #[default]
     Closeup,
-    /// ManiSkill2's render camera: the robot and the faucet.
+    /// The faucet with the robot beside it.
+    Scene,
+    /// ManiSkill2's render camera: the robot and the faucet from afar.
     Overview,
 }
 
@@ -23,7 +25,10 @@ impl CameraChoice {
     pub fn camera(self, env: &TurnFaucet) -> Camera {
         match self {
             CameraChoice::Overview => Camera::OVERVIEW,
-            CameraChoice::Closeup => Camera::closeup(gsl_env::render::faucet_center(env)),
+            CameraChoice::Scene => Camera::scene(gsl_env::render::faucet_center(env)),
+            CameraChoice::Closeup => {
+                Camera::closeup(gsl_env::render::faucet_center(env), gsl_env::render::faucet_front(env))
+            }
         }
     }
 }

@@ -60,8 +60,58 @@ pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
     put("Feature plane of the selected variations, by group", "feature_plane.png", &|p| {
         feature_plane(p, view)
     })?;
-    put("Faucets of each group", "groups_gallery.png", &|p| gallery(p, view))?;
+    put("Faucets of each group (surface point clouds, front view)", "groups_gallery.png", &|p| {
+        gallery(p, view)
+    })?;
+    put("Faucets of each group, with the robot", "groups_faucets.png", &|p| faucet_gallery(p, view))?;
     Ok(out)
+}
+
+/// Every faucet of every group rendered with the agent at the start of an episode (seed 0), in a
+/// grid: a row per group.
+fn faucet_gallery(path: &Path, view: &RunView) -> Result<bool> {
+    use gsl_env::Env;
+    let Some(p) = &view.partition else { return Ok(false) };
+    let suite = std::sync::Arc::new(view.cfg.suite.load()?);
+    p.check(Some(suite.len()), view.cfg.partition.k).map_err(|e| anyhow::anyhow!("partition.json: {e}"))?;
+    let cols = p.groups.iter().map(Vec::len).max().unwrap_or(1).max(1);
+    let (cell, label) = (160usize, 90usize);
+    let (w, h) = (label + cell * cols, cell * p.k);
+    let mut rgb = vec![255u8; 3 * w * h];
+    let mut env = gsl_env::faucet::TurnFaucet::new(suite.clone(), view.cfg.task.clone());
+    for (g, members) in p.groups.iter().enumerate() {
+        for (j, &v) in members.iter().enumerate() {
+            env.reset(0, v)?;
+            // The arm beside the faucet; the fingertip is small and starts near it.
+            let centre = gsl_env::render::faucet_center(&env);
+            let cam = match view.cfg.task.agent {
+                gsl_env::faucet::task::AgentKind::Panda => gsl_env::render::Camera::scene(centre),
+                gsl_env::faucet::task::AgentKind::Fingertip => {
+                    gsl_env::render::Camera::closeup(centre, gsl_env::render::faucet_front(&env))
+                }
+            };
+            let f = crate::video::still(&env, &cam, cell, env.variation_id().unwrap_or("-"))?;
+            let (x0, y0) = (label + j * cell, g * cell);
+            for y in 0..cell {
+                let row = &f.rgb[3 * y * cell..3 * (y + 1) * cell];
+                let at = 3 * ((y0 + y) * w + x0);
+                rgb[at..at + 3 * cell].copy_from_slice(row);
+            }
+        }
+    }
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w as u32, h as u32)).into_drawing_area();
+        for g in 0..p.k {
+            let color = Palette99::pick(g).to_rgba();
+            let at = (8, (g * cell + cell / 2 - 8) as i32);
+            root.draw(&Text::new(format!("group {g}"), at, ("sans-serif", 16).into_font().color(&color)))
+                .map_err(pe)?;
+        }
+        root.present().map_err(pe)?;
+    }
+    let frame = gsl_env::render::Frame { width: w, height: h, rgb };
+    std::fs::write(path, crate::video::png_bytes(&frame)?)?;
+    Ok(true)
 }
 
 fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
