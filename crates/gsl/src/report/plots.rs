@@ -140,9 +140,16 @@ fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(0.0..xmax, 0.0..1.0)
+        // Room right of the last step for the legend, so it covers no curve.
+        .build_cartesian_2d(0.0..xmax * LEGEND_ROOM, 0.0..1.0)
         .map_err(pe)?;
-    chart.configure_mesh().x_desc("environment steps").y_desc("success rate").draw().map_err(pe)?;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .y_desc("success rate")
+        .x_label_formatter(&|v| if *v <= xmax { format!("{v:.0}") } else { String::new() })
+        .draw()
+        .map_err(pe)?;
     for (i, (name, pts)) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         // A 5-update moving average: per-update rates over a few episodes are noisy.
@@ -158,7 +165,30 @@ fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    legend_and_present(&mut chart, &root, SeriesLabelPosition::LowerRight)
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperRight)
+}
+
+/// How far an axis runs past its data to leave the legend an empty corner.
+const LEGEND_ROOM: f64 = 1.35;
+/// Success-rate axes run to this, the legend above the data's 1.0.
+const SUCCESS_TOP: f64 = 1.35;
+
+/// Tick labels of a count or rank axis: integers only, none past the data.
+fn integer_tick(v: f64, max: f64) -> String {
+    if (v - v.round()).abs() < 1e-6 && v <= max + 1e-6 {
+        format!("{}", v.round() as i64)
+    } else {
+        String::new()
+    }
+}
+
+/// Tick labels of a success-rate axis: 0 to 1 only (the headroom above holds the legend).
+fn rate_tick(v: f64) -> String {
+    if v <= 1.0 + 1e-9 {
+        format!("{v:.1}")
+    } else {
+        String::new()
+    }
 }
 
 fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
@@ -173,9 +203,17 @@ fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(0.0..n as f64, 0.0..1.05)
+        .build_cartesian_2d(0.0..n as f64, 0.0..SUCCESS_TOP)
         .map_err(pe)?;
-    chart.configure_mesh().x_desc("variation (rank)").y_desc("success rate").draw().map_err(pe)?;
+    chart
+        .configure_mesh()
+        .x_desc("variation (rank)")
+        .y_desc("success rate")
+        .x_labels((n + 1).min(21))
+        .x_label_formatter(&|v| integer_tick(*v, n as f64))
+        .y_label_formatter(&|v| rate_tick(*v))
+        .draw()
+        .map_err(pe)?;
     let median = eval.stats.median;
     chart
         .draw_series(LineSeries::new([(0.0, median), (n as f64, median)], BLACK.mix(0.5)))
@@ -226,9 +264,20 @@ fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(lo.0 - px..hi.0 + px, lo.1 - py..hi.1 + py)
+        // Room right of the points for the legend.
+        .build_cartesian_2d(
+            lo.0 - px..hi.0 + px + (hi.0 - lo.0 + 2.0 * px) * (LEGEND_ROOM - 1.0),
+            lo.1 - py..hi.1 + py,
+        )
         .map_err(pe)?;
-    chart.configure_mesh().x_desc("PC 1").y_desc("PC 2").draw().map_err(pe)?;
+    let right = hi.0 + px;
+    chart
+        .configure_mesh()
+        .x_desc("PC 1")
+        .y_desc("PC 2")
+        .x_label_formatter(&|v| if *v <= right { format!("{v:.2}") } else { String::new() })
+        .draw()
+        .map_err(pe)?;
     for g in 0..p.k {
         let color = Palette99::pick(g).to_rgba();
         let pts: Vec<(usize, (f64, f64))> =
