@@ -5,13 +5,13 @@
 //! * [`faucet`]: the TurnFaucet suite on rapier3d (procedural faucets, URDF + OBJ, expert).
 //! * [`pendulum`]: Gymnasium's Pendulum-v1, for checking PPO against peers.
 
-pub mod env;
 pub mod faucet;
 pub mod panda;
 pub mod pendulum;
 pub mod render;
 pub mod urdf_xml;
-pub mod vec_env;
 
-pub use env::{rollout_episode_seed, Env, EnvError, Step, StepInfo};
-pub use vec_env::{EpisodeStats, VecEnv, VecStep};
+// The interface lives in `gsl-env-api` (learners depend on it alone); its paths stay reachable
+// from here.
+pub use gsl_env_api::{env, vec_env};
+pub use gsl_env_api::{rollout_episode_seed, Env, EnvError, EpisodeStats, Step, StepInfo, VecEnv, VecStep};

@@ -1,9 +1,7 @@
 //! PPO+DAPG (Rajeswaran et al. 2018) as GSL fine-tunes with it: the PPO loss plus a weighted
 //! negative log-likelihood of demonstration actions, the weight decaying per update.
 
-use gsl_env::faucet::expert::Expert;
-use gsl_env::faucet::TurnFaucet;
-use gsl_env::{Env, EnvError};
+use gsl_env_api::{Env, EnvError};
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use serde::{Deserialize, Serialize};
@@ -184,13 +182,14 @@ impl DemoSet {
 
 /// Successful episodes of a policy on one variation until `want` are collected or
 /// `max_episodes` tried; `act` maps (env, observation) to an action.
-pub fn collect_successes(
-    env: &mut TurnFaucet,
+/// `act` is also told whether the step is an episode's first (a scripted policy resets then).
+pub fn collect_successes<E: Env>(
+    env: &mut E,
     variation: usize,
     want: usize,
     max_episodes: usize,
     seed: u64,
-    mut act: impl FnMut(&TurnFaucet, &[f32], bool) -> Vec<f32>,
+    mut act: impl FnMut(&E, &[f32], bool) -> Vec<f32>,
 ) -> Result<DemoSet, DemoError> {
     let mut set = DemoSet { obs_dim: env.obs_dim(), act_dim: env.action_dim(), ..Default::default() };
     let mut got = 0;
@@ -221,20 +220,4 @@ pub fn collect_successes(
         }
     }
     Ok(set)
-}
-
-/// The scripted expert's successful episodes (tests and the demo phase's fallback).
-pub fn expert_demos(
-    env: &mut TurnFaucet,
-    variation: usize,
-    want: usize,
-    seed: u64,
-) -> Result<DemoSet, DemoError> {
-    let mut expert = Expert::default();
-    collect_successes(env, variation, want, want * 5, seed, |env, _, first| {
-        if first {
-            expert.reset();
-        }
-        expert.act(env).to_vec()
-    })
 }

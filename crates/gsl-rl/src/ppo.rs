@@ -6,7 +6,7 @@ use crate::adam::{clip_factor, Adam};
 use crate::agent::Agent;
 use crate::kernels::sum_squares;
 use crate::mlp::Cache;
-use gsl_env::{Env, EnvError, EpisodeStats, VecEnv};
+use gsl_env_api::{Env, EnvError, EpisodeStats, VecEnv};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

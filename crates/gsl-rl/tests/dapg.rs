@@ -1,10 +1,11 @@
 //! DAPG adds the demonstration term to PPO's loss (it does not replace it), and with expert
 //! demonstrations it learns a faucet that plain PPO does not, at the same small budget.
 
+use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::task::AgentKind;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::{Env, VecEnv};
-use gsl_rl::dapg::{expert_demos, DapgConfig, DemoSet};
+use gsl_rl::dapg::{collect_successes, DapgConfig, DemoSet};
 use gsl_rl::{DemoBatch, Ppo, PpoConfig, Workspace};
 use std::sync::Arc;
 
@@ -130,4 +131,15 @@ fn demo_sets_round_trip_and_empty_is_an_error() {
     assert!(DemoSet::load(&empty).unwrap_err().to_string().contains("empty"));
     std::fs::write(&p, b"garbage").unwrap();
     assert!(DemoSet::load(&p).is_err());
+}
+
+/// The scripted expert's successful episodes: `want` of them in at most 5 × `want` tries.
+fn expert_demos(
+    env: &mut TurnFaucet,
+    variation: usize,
+    want: usize,
+    seed: u64,
+) -> Result<DemoSet, gsl_rl::dapg::DemoError> {
+    let mut expert = Expert::default();
+    collect_successes(env, variation, want, want * 5, seed, expert.policy())
 }

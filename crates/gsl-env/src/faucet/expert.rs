@@ -52,6 +52,17 @@ impl Expert {
         self.grip = None;
     }
 
+    /// The expert as a policy for demonstration collection (`gsl_rl::dapg::collect_successes`):
+    /// (env, observation, first step of an episode?) → action, resetting itself at each start.
+    pub fn policy(&mut self) -> impl FnMut(&TurnFaucet, &[f32], bool) -> Vec<f32> + '_ {
+        move |env, _, first| {
+            if first {
+                self.reset();
+            }
+            self.act(env)
+        }
+    }
+
     /// The action for the current state of `env` (which must have been reset), of the env's
     /// action length.
     pub fn act(&mut self, env: &TurnFaucet) -> Vec<f32> {
