@@ -217,19 +217,33 @@ pub fn faucet_front(env: &TurnFaucet) -> [f32; 2] {
     [yaw.sin(), -yaw.cos()]
 }
 
-/// The middle of the faucet's bounding box now (what the close-up camera looks at).
-pub fn faucet_center(env: &TurnFaucet) -> [f32; 3] {
-    let Some(scene) = env.scene() else { return [0.0, 0.0, 0.1] };
+/// The world bounding box (low, high corners) now of the faucet's bodies `bodies` (all of them
+/// when None).
+pub fn faucet_bounds(env: &TurnFaucet, bodies: Option<&[usize]>) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = (Vector3::repeat(f32::INFINITY), Vector3::repeat(f32::NEG_INFINITY));
-    for (b, body) in scene.plan.bodies.iter().enumerate() {
-        let pose = iso_f32(&scene.body_pose(b));
-        for v in &body.mesh.vertices {
-            let w = (pose * Point3::new(v[0], v[1], v[2])).coords;
-            lo = lo.inf(&w);
-            hi = hi.sup(&w);
+    if let Some(scene) = env.scene() {
+        for (b, body) in scene.plan.bodies.iter().enumerate() {
+            if bodies.is_some_and(|only| !only.contains(&b)) {
+                continue;
+            }
+            let pose = iso_f32(&scene.body_pose(b));
+            for v in &body.mesh.vertices {
+                let w = (pose * Point3::new(v[0], v[1], v[2])).coords;
+                lo = lo.inf(&w);
+                hi = hi.sup(&w);
+            }
         }
     }
-    ((lo + hi) / 2.0).into()
+    (lo.into(), hi.into())
+}
+
+/// The middle of the faucet's bounding box now (what the close-up camera looks at).
+pub fn faucet_center(env: &TurnFaucet) -> [f32; 3] {
+    if env.scene().is_none() {
+        return [0.0, 0.0, 0.1];
+    }
+    let (lo, hi) = faucet_bounds(env, None);
+    [0, 1, 2].map(|a| (lo[a] + hi[a]) / 2.0)
 }
 
 #[cfg(test)]

@@ -156,19 +156,37 @@ mod tests {
         let suite = Arc::new(FaucetSuite::builtin(2, 0).unwrap());
         let mut env = TurnFaucet::new(suite, TaskConfig::default());
         env.reset(0, 1).unwrap();
+        let (w, h) = (160, 120);
         let cam = CameraChoice::Closeup.camera(&env);
-        let f = render(&env, &cam, 128, 128);
-        // The faucet's centre projects inside the picture and is drawn in faucet colours (grey
-        // or the target's orange), not sky or ground.
-        let c = gsl_env::render::faucet_center(&env);
-        let (x, y, _) = cam.project(128, 128, c).unwrap();
-        assert!((60.0..68.0).contains(&x) && (60.0..68.0).contains(&y), "{x} {y}");
-        // Some pixel near it is the target handle's orange, and the sky fills the top corners.
-        let orange = (0..128).flat_map(|y| (0..128).map(move |x| (x, y))).any(|(x, y)| {
-            let p = f.pixel(x, y);
-            p[0] > 150 && p[1] < 130 && p[2] < 60
-        });
-        assert!(orange, "target handle not drawn");
+        let f = render(&env, &cam, w, h);
+        // The projected bounding box of the target handle's mesh, from its eight corners.
+        let (lo, hi) = gsl_env::render::faucet_bounds(&env, Some(&[env.target_body().unwrap()]));
+        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+        for i in 0..8 {
+            let c = [0, 1, 2].map(|a| if i >> a & 1 == 0 { lo[a] } else { hi[a] });
+            let (x, y, _) = cam.project(w, h, c).unwrap();
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+        // Every orange pixel (the target's colour, whatever its shading) lies inside that box,
+        // and there are some.
+        let mut inside = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let [r, g, bl] = f.pixel(x, y).map(i32::from);
+                if r > g + 30 && g > bl + 10 {
+                    let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+                    assert!(
+                        px >= x0 - 1.0 && px <= x1 + 1.0 && py >= y0 - 1.0 && py <= y1 + 1.0,
+                        "orange pixel ({x}, {y}) outside the projected box [{x0}, {x1}] x [{y0}, {y1}]"
+                    );
+                    inside += 1;
+                }
+            }
+        }
+        assert!(inside > 10, "{inside} target pixels");
+        // The camera's own target is the picture's centre.
+        let (cx, cy, _) = cam.project(w, h, cam.target).unwrap();
+        assert!((cx - 80.0).abs() < 1e-3 && (cy - 60.0).abs() < 1e-3);
         assert_eq!(f.pixel(0, 0), gsl_env::render::SKY);
     }
 
