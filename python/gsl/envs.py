@@ -15,6 +15,9 @@ from gymnasium.vector.utils import batch_space
 from gsl import _gsl
 
 
+CAMERAS = ("closeup", "scene", "overview")
+
+
 def _task_json(agent, obs, controller, task) -> str:
     """The `[task]` keys as JSON: `task` (a dict of any `[task]` keys) with the three named
     choices over it."""
@@ -48,9 +51,11 @@ class TurnFaucetEnv(gym.Env):
     --seed s --episodes 1` runs, and each unseeded reset after it the next episode of that
     rollout; without a variation one is drawn from `variations`. `info` has
     `success` (reached the target at this or an earlier step), `variation` and `variation_id`.
+    `render_mode="rgb_array"` makes `render()` return the scene as an RGB array (`render_size`,
+    `camera`), e.g. for Gymnasium's `RecordVideo`.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
         self,
@@ -64,9 +69,13 @@ class TurnFaucetEnv(gym.Env):
         objects_meta: Optional[str] = None,
         variations: Optional[Sequence[Union[int, str]]] = None,
         render_mode: Optional[str] = None,
+        render_size: int = 256,
+        camera: str = "closeup",
     ):
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported (this environment has none yet)")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r} is not supported (valid: rgb_array)")
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r} (valid: {', '.join(CAMERAS)})")
         self._core = _gsl.FaucetEnv(
             _task_json(agent, obs, controller, task),
             suite_size,
@@ -81,7 +90,9 @@ class TurnFaucetEnv(gym.Env):
         self.variations = [self._index(v) for v in variations] if variations is not None else list(range(len(self.variation_ids)))
         if not self.variations:
             raise ValueError("variations is empty")
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.render_size, self.camera = int(render_size), camera
+        self.metadata = {**self.metadata, "render_fps": self.task_spec["control_hz"]}
         self._variation = None
         self._rollout_seed: Optional[int] = None
         self._episode = 0
@@ -132,6 +143,14 @@ class TurnFaucetEnv(gym.Env):
         obs, reward, terminated, truncated, success, variation = self._core.step(action)
         info = {"success": success, "variation": variation, "variation_id": self.variation_ids[variation]}
         return obs, float(reward), terminated, truncated, info
+
+    def render(self):
+        """With render_mode="rgb_array": the scene now, [render_size, render_size, 3] uint8, from
+        `camera` ("closeup" in front of the faucet, "scene" with the arm beside it, "overview":
+        ManiSkill2's render camera). Drawn on the CPU, no display needed."""
+        if self.render_mode is None:
+            return None
+        return self._core.render(self.render_size, self.camera)
 
     def expert_action(self) -> np.ndarray:
         """The scripted expert's action now: it reads the true geometry (demonstrations and

@@ -102,3 +102,16 @@ def test_bad_input_is_a_value_error_with_gsls_message():
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ValueError, match="before reset"):
         gsl.TurnFaucetEnv(suite_size=4).step(np.zeros(7, dtype=np.float32))
+
+
+def test_rgb_array_rendering():
+    env = gym.make(gsl.ENV_ID, suite_size=4, render_mode="rgb_array", render_size=64)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (64, 64, 3) and img.dtype == np.uint8
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 10  # a scene, not a blank
+    check_env(gsl.TurnFaucetEnv(suite_size=4, render_mode="rgb_array", render_size=32))
+    with pytest.raises(ValueError, match="unknown camera 'top'"):
+        gsl.TurnFaucetEnv(suite_size=4, render_mode="rgb_array", camera="top")
+    with pytest.raises(ValueError, match="render_mode 'human'"):
+        gsl.TurnFaucetEnv(render_mode="human")

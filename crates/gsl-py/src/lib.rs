@@ -111,6 +111,37 @@ impl FaucetEnv {
         ))
     }
 
+    /// The scene now as an RGB image [size, size, 3] (uint8), from the close-up camera in front
+    /// of the faucet ("closeup"), the arm beside it ("scene") or ManiSkill2's render camera
+    /// ("overview").
+    #[pyo3(signature = (size = 256, camera = "closeup"))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        size: usize,
+        camera: &str,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        use gsl_env::render::{faucet_center, faucet_front, Camera};
+        if self.env.scene().is_none() {
+            return Err(value_error("render() before reset()"));
+        }
+        if !(16..=2048).contains(&size) {
+            return Err(value_error(format!("size = {size} must be between 16 and 2048 pixels")));
+        }
+        let cam = match camera {
+            "closeup" => Camera::closeup(faucet_center(&self.env), faucet_front(&self.env)),
+            "scene" => Camera::scene(faucet_center(&self.env)),
+            "overview" => Camera::OVERVIEW,
+            other => {
+                return Err(value_error(format!(
+                    "unknown camera '{other}' (valid: closeup, scene, overview)"
+                )))
+            }
+        };
+        let frame = gsl_env::render::render(&self.env, &cam, size, size);
+        PyArray1::from_vec(py, frame.rgb).reshape([size, size, 3])
+    }
+
     /// The scripted expert's action for the current state (it reads the true geometry: for
     /// demonstrations and baselines, not for a learning agent).
     fn expert_action<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
