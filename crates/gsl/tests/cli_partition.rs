@@ -39,6 +39,10 @@ fn ok_json(out: Output) -> Value {
 fn csv_with_ids_groups_families_and_reports_every_field() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "feats.csv", families_csv().as_bytes());
+    // A random split of three separable families costs more than any grouping by feature.
+    let random =
+        ok_json(gsl(&["partition", "--features", f.to_str().unwrap(), "-k", "3", "--method", "random"]));
+    let random_cost = random["cost"].as_f64().unwrap();
     for method in ["kmeans", "balanced-greedy", "balanced-optimal"] {
         let v =
             ok_json(gsl(&["partition", "--features", f.to_str().unwrap(), "-k", "3", "--method", method]));
@@ -49,7 +53,7 @@ fn csv_with_ids_groups_families_and_reports_every_field() {
         assert_eq!(v["ids"][5], "faucet-0005");
         assert_eq!(v["explained_variance_ratio"].as_array().unwrap().len(), 2);
         assert_eq!(v["centroids"].as_array().unwrap().len(), 3);
-        assert!(v["cost"].as_f64().unwrap() >= 0.0);
+        assert!(v["cost"].as_f64().unwrap() < random_cost, "{method}: {} vs random {random_cost}", v["cost"]);
         // Each group is one family: ids whose number has the same remainder mod 3.
         for g in v["groups"].as_array().unwrap() {
             let fams: Vec<u32> = g

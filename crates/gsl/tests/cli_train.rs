@@ -27,7 +27,10 @@ fn resume_continues_exactly_as_if_never_stopped() {
         ok(gsl(&["train", "--env", "pendulum", "--config", c, "--steps", "2000", "--out", p(&b), "--json"]));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["steps"], 2000);
-    assert!(v["mean_return"].as_f64().unwrap() < 0.0);
+    // The summary's return is the last update's, as metrics.csv has it.
+    let csv = std::fs::read_to_string(b.join("metrics.csv")).unwrap();
+    let last: f64 = csv.lines().last().unwrap().split(',').nth(3).unwrap().parse().unwrap();
+    assert_eq!(v["mean_return"].as_f64().unwrap(), last);
     assert_eq!(
         std::fs::read(a.join("checkpoint.safetensors")).unwrap(),
         std::fs::read(b.join("checkpoint.safetensors")).unwrap()
