@@ -33,6 +33,22 @@ pub fn mean_std(x: &[f64]) -> (f64, f64) {
     (m, v.sqrt())
 }
 
+/// Copies the regular files of `from` into a new `to`, folders (a phase's `tb/`) included.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to)?;
+    for e in std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))? {
+        let e = e?;
+        let kind = e.file_type()?;
+        if kind.is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()))?;
+        } else if kind.is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name()))
+                .with_context(|| format!("cannot copy {}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Copies a finished phase of the shared run into an arm's run: into a temporary folder,
 /// renamed when complete, so a kill mid-copy leaves no half phase behind.
 fn copy_phase(from: &Path, to: &Path) -> Result<()> {
@@ -43,12 +59,7 @@ fn copy_phase(from: &Path, to: &Path) -> Result<()> {
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp)?;
     }
-    std::fs::create_dir_all(&tmp)?;
-    for e in std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))? {
-        let e = e?;
-        std::fs::copy(e.path(), tmp.join(e.file_name()))
-            .with_context(|| format!("cannot copy {}", e.path().display()))?;
-    }
+    copy_tree(from, &tmp)?;
     if to.exists() {
         std::fs::remove_dir_all(to)?;
     }
