@@ -133,7 +133,7 @@ fn check(seed: u64, demo_weight: Option<f32>) {
     p.agent.params.clone_from(&c.ppo.agent.params);
     let h = 1e-3f32;
     let mut worst = (0.0f64, 0usize);
-    for k in 0..g.len() {
+    for (k, &gk) in g.iter().enumerate() {
         let x = p.agent.params[k];
         p.agent.params[k] = x + h;
         let up = loss(&c, &p, w);
@@ -141,7 +141,7 @@ fn check(seed: u64, demo_weight: Option<f32>) {
         let down = loss(&c, &p, w);
         p.agent.params[k] = x;
         let fd = (up - down) / (2.0 * f64::from(h));
-        let err = (fd - f64::from(g[k])).abs() / (1e-3 + 0.02 * fd.abs());
+        let err = (fd - f64::from(gk)).abs() / (1e-3 + 0.02 * fd.abs());
         if err > worst.0 {
             worst = (err, k);
         }
