@@ -503,7 +503,5 @@ pub fn save(net: &Net, path: &Path, heldout_accuracy: f64) -> std::io::Result<()
     meta.insert("heldout_accuracy".into(), format!("{heldout_accuracy:.4}"));
     meta.insert("input_points".into(), net.cfg.input_points.to_string());
     let data = safetensors::serialize(views, &Some(meta)).map_err(std::io::Error::other)?;
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, data)?;
-    std::fs::rename(&tmp, path)
+    gsl_io::write_atomic(path, &data)
 }

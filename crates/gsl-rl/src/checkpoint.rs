@@ -70,19 +70,7 @@ pub fn has_checkpoint(dir: &Path) -> bool {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static SERIAL: AtomicU64 = AtomicU64::new(0);
-    let err = |error| CheckpointError::Write { path: path.to_owned(), error };
-    // A name no other writer (process or thread) uses at the same time.
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(
-        ".{name}.{}.{}.tmp",
-        std::process::id(),
-        SERIAL.fetch_add(1, Ordering::Relaxed)
-    ));
-    std::fs::write(&tmp, bytes).map_err(err)?;
-    std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    gsl_io::write_atomic(path, bytes).map_err(|error| CheckpointError::Write { path: path.to_owned(), error })
 }
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {

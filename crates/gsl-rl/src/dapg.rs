@@ -121,10 +121,7 @@ impl DemoSet {
             [(CRC_KEY.to_string(), format!("{:08x}", crc.finalize()))].into();
         let bytes = safetensors::serialize(views, &Some(meta))
             .map_err(|e| DemoError::Read { path: path.into(), message: e.to_string() })?;
-        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
-        std::fs::write(&tmp, bytes)
-            .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|error| DemoError::Write { path: path.into(), error })
+        gsl_io::write_atomic(path, &bytes).map_err(|error| DemoError::Write { path: path.into(), error })
     }
 
     pub fn load(path: &Path) -> Result<DemoSet, DemoError> {

@@ -1,32 +1,12 @@
-//! Crash-safe file output: write to a temporary file beside the target, then rename, so a kill
-//! at any moment leaves either the old file or the new one, never half of one.
+//! Output files: crash-safe writes (through `gsl-io`, the one implementation), checked output
+//! paths, and result files with checksums.
 
 use anyhow::{Context, Result};
-use std::io::Write;
 use std::path::Path;
 
+/// [`gsl_io::write_atomic`], its error naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".gsl-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    // tempfile creates 0600; an output file gets the ordinary 0644.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .with_context(|| format!("cannot set the permissions of {}", path.display()))?;
-    }
-    tmp.write_all(bytes).with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.as_file().sync_all().with_context(|| format!("cannot sync {}", path.display()))?;
-    tmp.persist(path).with_context(|| format!("cannot rename the temporary file to {}", path.display()))?;
-    Ok(())
+    gsl_io::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Checks that a named output may be written: nothing there, or (with `force`) a regular file

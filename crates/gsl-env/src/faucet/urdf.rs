@@ -180,9 +180,7 @@ pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
         let path = root.join(&rel);
         let parent = path.parent().expect("files live in folders");
         std::fs::create_dir_all(parent)?;
-        let tmp = parent.join(format!(".{}.tmp", path.file_name().unwrap().to_string_lossy()));
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, &path)?;
+        gsl_io::write_atomic(&path, text.as_bytes())?;
     }
     Ok(root)
 }

@@ -46,7 +46,7 @@ pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
         // Draw to a temporary name and rename: a report never shows half a picture.
         let tmp = dir.join(format!(".{file}.tmp.png"));
         if f(&tmp)? {
-            std::fs::rename(&tmp, dir.join(file))?;
+            gsl_io::persist(&tmp, &dir.join(file))?;
             out.push((title.to_string(), file.to_string()));
         }
         Ok(())
