@@ -156,21 +156,10 @@ fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
             }
             let (agent, _) = gsl_rl::checkpoint::load_agent(&dir.join("phases").join(phase))?;
             let seed = crate::training::eval_episode_seed(view.cfg.seed, v, 0);
-            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-            rng.set_stream(1);
-            let mode = view.cfg.eval.mode;
-            let (frames, _) = crate::video::record_episode(
-                &mut env,
-                seed,
-                v,
-                crate::video::CameraChoice::Closeup,
-                160,
-                4,
-                |_, obs| match mode {
-                    crate::training::EvalMode::Deterministic => agent.act_deterministic(obs),
-                    crate::training::EvalMode::Stochastic => agent.act_stochastic(obs, &mut rng),
-                },
-            )?;
+            let mut act = crate::training::eval_policy(&agent, view.cfg.eval.mode, seed);
+            let camera = crate::video::CameraChoice::Closeup;
+            let (frames, _) =
+                crate::video::record_episode(&mut env, seed, v, camera, 160, 4, |_, obs| act(obs))?;
             let delay = (4000.0 / view.cfg.task.control_hz) as u32;
             crate::video::write(&dir.join(&file), &frames, delay)?;
             Ok(Some(file))

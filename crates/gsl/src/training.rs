@@ -218,6 +218,23 @@ pub fn eval_episode_seed(seed: u64, v: usize, e: u64) -> u64 {
     seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e
 }
 
+/// How a policy acts in evaluation episode `episode_seed`: its mean action, or actions sampled
+/// from stream 1 of a generator seeded with the episode's seed (so `gsl render` and the report
+/// show the very episodes `gsl eval` counts).
+pub fn eval_policy(
+    agent: &gsl_rl::Agent,
+    mode: EvalMode,
+    episode_seed: u64,
+) -> impl FnMut(&[f32]) -> Vec<f32> + '_ {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(episode_seed);
+    rng.set_stream(1);
+    move |obs| match mode {
+        EvalMode::Deterministic => agent.act_deterministic(obs),
+        EvalMode::Stochastic => agent.act_stochastic(obs, &mut rng),
+    }
+}
+
 pub fn evaluate(
     agent: &gsl_rl::Agent,
     suite: Arc<FaucetSuite>,
@@ -227,7 +244,6 @@ pub fn evaluate(
     seed: u64,
     mode: EvalMode,
 ) -> Result<Vec<VariationEval>> {
-    use rand::SeedableRng;
     variations
         .par_iter()
         .map(|&v| {
@@ -236,15 +252,10 @@ pub fn evaluate(
                 let (mut ok, mut ret) = (0u64, 0.0f64);
                 for e in 0..episodes {
                     let episode_seed = eval_episode_seed(seed, v, e);
-                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(episode_seed);
-                    rng.set_stream(1);
+                    let mut act = eval_policy(agent, m, episode_seed);
                     let mut obs = env.reset(episode_seed, v)?;
                     loop {
-                        let action = match m {
-                            EvalMode::Deterministic => agent.act_deterministic(&obs),
-                            EvalMode::Stochastic => agent.act_stochastic(&obs, &mut rng),
-                        };
-                        let s = env.step(&action)?;
+                        let s = env.step(&act(&obs))?;
                         ret += f64::from(s.reward);
                         obs = s.obs;
                         // An evaluation (or demo) episode ends at its first success.

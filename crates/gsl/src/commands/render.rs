@@ -1,7 +1,7 @@
 //! `gsl render`: a policy's episodes on one variation as an animated GIF (or PNG frames).
 
 use super::env::{RolloutPolicy, SuiteArgs, TaskArgs};
-use crate::training::{eval_episode_seed, EvalMode};
+use crate::training::{eval_episode_seed, eval_policy, EvalMode};
 use crate::video::{record_episode, CameraChoice};
 use anyhow::{bail, Result};
 use gsl_env::faucet::expert::Expert;
@@ -90,14 +90,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             Policy::Trained(agent, _) => {
                 // The seeds `gsl eval` uses: this is the episode it counted.
                 let seed = eval_episode_seed(args.seed, variation, e);
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-                rng.set_stream(1);
-                record_episode(&mut env, seed, variation, args.camera, args.size, every, |_, obs| match args
-                    .mode
-                {
-                    EvalMode::Deterministic => agent.act_deterministic(obs),
-                    EvalMode::Stochastic => agent.act_stochastic(obs, &mut rng),
-                })?
+                let mut act = eval_policy(agent, args.mode, seed);
+                record_episode(&mut env, seed, variation, args.camera, args.size, every, |_, obs| act(obs))?
             }
             Policy::Scripted(p, _) => {
                 let seed = gsl_env::rollout_episode_seed(args.seed, e);
