@@ -19,7 +19,10 @@ fn main() {
     let suite = Arc::new(FaucetSuite::builtin(60, 0).expect("built-in suite"));
     let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(agent));
     env.reset(seed, index).expect("reset");
-    let mut expert = Expert::default();
+    let mut expert = std::env::var("STYLE")
+        .ok()
+        .and_then(|s| s.parse::<usize>().ok())
+        .map_or_else(Expert::default, |k| Expert::with_style(gsl_env::faucet::expert::STYLES[k]));
     for t in 0..200 {
         let a = expert.act(&env);
         let p = env.privileged().expect("episode");

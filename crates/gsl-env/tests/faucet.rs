@@ -78,7 +78,8 @@ fn run_expert(env: &mut TurnFaucet, variation: usize, episodes: u64) -> usize {
         let mut expert = Expert::default();
         loop {
             let s = env.step(&expert.act(env)).unwrap();
-            if s.terminated || s.truncated {
+            // Success is sticky: the episode is decided at its first success.
+            if s.info.success || s.terminated || s.truncated {
                 ok += usize::from(s.info.success);
                 break;
             }
@@ -87,20 +88,9 @@ fn run_expert(env: &mut TurnFaucet, variation: usize, episodes: u64) -> usize {
     ok
 }
 
+/// The fingertip expert's bar, in the default run (seconds): every faucet, 50 seeded episodes,
+/// at least 90%.
 #[test]
-fn expert_solves_one_faucet_of_each_family() {
-    let suite = suite();
-    let mut env = TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));
-    for fam in Family::ALL {
-        let v = suite.variations.iter().position(|v| v.info.as_ref().unwrap().family == fam).unwrap();
-        let ok = run_expert(&mut env, v, 10);
-        assert!(ok >= 9, "{}: expert {ok}/10", suite.variations[v].id);
-    }
-}
-
-/// The full bar: every faucet, 50 seeded episodes, at least 90%. `cargo test -- --ignored`.
-#[test]
-#[ignore]
 fn expert_solves_every_faucet_at_least_90_percent() {
     let suite = suite();
     let mut env = TurnFaucet::new(suite.clone(), TaskConfig::for_agent(AgentKind::Fingertip));

@@ -2,7 +2,7 @@
 //! drives hold and track, the observation is ManiSkill2's, episodes are reproducible, and bad
 //! actions or settings are errors, not NaNs or panics.
 
-use gsl_env::faucet::expert::Expert;
+use gsl_env::faucet::expert::{Expert, STYLES};
 use gsl_env::faucet::task::{AgentKind, ObsMode};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::panda::{Controller, PandaModel, ARM_DOF};
@@ -166,30 +166,62 @@ fn bad_actions_and_settings_are_errors_naming_what_is_wrong() {
     assert!(bad.validate().unwrap_err().contains("substeps"));
 }
 
-/// The scripted expert turns a lever with the arm (a family it masters; the whole suite is the
-/// ignored test below).
-#[test]
-fn expert_turns_a_lever_with_the_arm() {
-    let s = suite();
-    let v = s.index_of("faucet-0002").unwrap();
-    let mut e = env(panda());
-    let mut ok = 0;
-    for seed in 0..4 {
-        e.reset(seed, v).unwrap();
-        let mut expert = Expert::default();
-        for _ in 0..200 {
-            let st = e.step(&expert.act(&e)).unwrap();
-            if st.info.success {
-                ok += 1;
-                break;
-            }
+/// One episode of `expert` from `reset(seed, v)`: the rewards and whether it succeeded.
+fn expert_episode(e: &mut TurnFaucet, expert: &mut Expert, seed: u64, v: usize) -> (Vec<f32>, bool) {
+    e.reset(seed, v).unwrap();
+    let mut rewards = Vec::new();
+    for _ in 0..200 {
+        let st = e.step(&expert.act(e)).unwrap();
+        rewards.push(st.reward);
+        if st.info.success {
+            return (rewards, true);
         }
     }
-    assert!(ok >= 3, "expert succeeded {ok}/4");
+    (rewards, false)
+}
+
+/// The expert bar on one faucet of each family in the default run (faucets it masters at
+/// 10/10 in `gsl env rollout all`; the whole suite is the ignored test below).
+#[test]
+fn expert_turns_one_faucet_of_each_family_with_the_arm() {
+    let s = suite();
+    for (id, family) in [
+        ("faucet-0002", "lever"),
+        ("faucet-0010", "rotating-spout"),
+        ("faucet-0043", "two-knob"),
+        ("faucet-0038", "wall-mounted"),
+        ("faucet-0055", "curved-spout"),
+    ] {
+        let v = s.index_of(id).unwrap();
+        assert_eq!(s.variations[v].info.as_ref().unwrap().family.name(), family);
+        let mut e = env(panda());
+        let ok = (0..4).filter(|&seed| expert_episode(&mut e, &mut Expert::default(), seed, v).1).count();
+        assert!(ok >= 3, "{id} ({family}): expert succeeded {ok}/4");
+    }
+}
+
+/// The planning expert's premise: a rehearsal is the episode. Following the style it chose,
+/// without planning, replays its episode reward for reward; and where its plain script fails,
+/// it does at least as well.
+#[test]
+fn expert_rehearsal_replays_the_episode() {
+    let s = suite();
+    let v = s.index_of("faucet-0007").unwrap(); // two-knob: the plain script fails here
+    let mut e = env(panda());
+    for seed in 0..2 {
+        let mut planner = Expert::default();
+        let (planned, planned_ok) = expert_episode(&mut e, &mut planner, seed, v);
+        let (replayed, replayed_ok) =
+            expert_episode(&mut e, &mut Expert::with_style(planner.style()), seed, v);
+        assert_eq!(planned, replayed, "seed {seed}: style {:?}", planner.style());
+        assert_eq!(planned_ok, replayed_ok);
+        let (_, plain_ok) = expert_episode(&mut e, &mut Expert::with_style(STYLES[0]), seed, v);
+        assert!(planned_ok || !plain_ok, "seed {seed}: the plain script succeeded, the planner not");
+    }
 }
 
 /// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets. Not met
-/// yet (see the README): `cargo test -p gsl-env --release --test panda -- --ignored`.
+/// yet (42/60, see the README): `cargo test -p gsl-env --release --test panda -- --ignored`.
 #[test]
 #[ignore]
 fn expert_masters_the_suite_with_the_arm() {

@@ -8,6 +8,7 @@
 
 use super::task::{AgentKind, Privileged, TurnFaucet};
 use crate::panda::{self, Controller, PandaModel};
+use crate::Env;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::math::{Rotation, Vector};
 
@@ -27,19 +28,95 @@ enum Phase {
 }
 
 /// A stateful controller for one episode at a time (call [`Expert::reset`] per episode).
-#[derive(Debug, Clone, Default)]
+///
+/// For the Panda it plans: at an episode's first step it rehearses each of its [`STYLES`] on a
+/// replay of the episode (a fresh env reset with the same seed and variation: the simulation
+/// is deterministic, so the replay is the episode itself) and follows the first style that
+/// turns the handle to its target, else the one that got it farthest. That is privileged
+/// access to the simulator, like its view of the geometry: fine for a demonstrator, and what
+/// makes one script work across arms that meet faucets in different ways.
+#[derive(Debug, Clone)]
 pub struct Expert {
     phase: Phase,
     /// The Panda's TCP orientation at the handle angle it was chosen at (the first step); it
     /// turns with the handle afterwards, so the pads never slide along it.
     grip: Option<(Rotation, f32)>,
+    style: Style,
+    /// Control steps spent in the current phase.
+    phase_steps: usize,
+    /// Rehearse the styles at an episode's start (off inside a rehearsal).
+    plan: bool,
 }
+
+impl Default for Expert {
+    fn default() -> Expert {
+        Expert { phase: Phase::Rise, grip: None, style: STYLES[0], phase_steps: 0, plan: true }
+    }
+}
+
+/// One way of meeting the handle. The first of [`STYLES`] is the plain script; the others
+/// change one or two choices a Panda can get wrong for some faucets (its hand against a
+/// spout, a wrist at its joint limit).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Style {
+    /// Take the other of the two pad orientations than the one with more joint margin.
+    pub other_flip: bool,
+    /// The fingers' opening along the handle's direction of motion instead of its radius.
+    pub tangent_span: bool,
+    /// Push this far (m) out along the handle's radius from its grasp point.
+    pub radial_shift: f32,
+    /// Fingers pointing down, coming down onto the handle, instead of in along its axis.
+    pub from_above: bool,
+    /// Keep the hand's orientation while pushing instead of turning it with the handle.
+    pub fixed_grip: bool,
+    /// After turning the handle by [`REGRIP_TURN`], lift off and meet it afresh (a finger
+    /// turning a knob in strokes), so the wrist never has to follow a long sweep.
+    pub regrip: bool,
+    /// Aim the push further ahead of the handle ([`PANDA_STRONG_PUSH_ARC`]).
+    pub strong_push: bool,
+}
+
+/// Control steps the Panda tries to reach a waypoint before it starts over.
+const STUCK_STEPS: usize = 40;
+
+/// How far one stroke of a regripping style turns the handle, rad.
+pub const REGRIP_TURN: f32 = 0.9;
+
+const PLAIN: Style = Style {
+    other_flip: false,
+    tangent_span: false,
+    radial_shift: 0.0,
+    from_above: false,
+    fixed_grip: false,
+    regrip: false,
+    strong_push: false,
+};
+
+/// The styles the planning expert rehearses, in order of preference.
+pub const STYLES: [Style; 14] = [
+    PLAIN,
+    Style { other_flip: true, ..PLAIN },
+    Style { tangent_span: true, ..PLAIN },
+    Style { radial_shift: 0.015, ..PLAIN },
+    Style { radial_shift: -0.015, ..PLAIN },
+    Style { fixed_grip: true, ..PLAIN },
+    Style { from_above: true, ..PLAIN },
+    Style { from_above: true, tangent_span: true, ..PLAIN },
+    Style { from_above: true, fixed_grip: true, ..PLAIN },
+    Style { regrip: true, ..PLAIN },
+    Style { regrip: true, tangent_span: true, ..PLAIN },
+    Style { regrip: true, radial_shift: 0.015, ..PLAIN },
+    Style { strong_push: true, ..PLAIN },
+    Style { strong_push: true, radial_shift: 0.015, ..PLAIN },
+];
 
 /// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
 /// little for the handle's own half-thickness.
 const PANDA_CONTACT: f32 = 0.0088 + 0.004;
 /// How far ahead of the handle (arc length) the Panda's push aims, per control step.
 const PANDA_PUSH_ARC: f32 = 0.02;
+/// The same for a style that pushes harder (further ahead: the arm's drives pull harder).
+const PANDA_STRONG_PUSH_ARC: f32 = 0.035;
 
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
 const BEHIND_GAP: f32 = 0.02;
@@ -47,9 +124,20 @@ const CLEARANCE: f32 = 0.06;
 const FAR_CLEARANCE: f32 = 0.15;
 
 impl Expert {
+    /// An expert that always plays `style`, without rehearsing.
+    pub fn with_style(style: Style) -> Expert {
+        Expert { style, plan: false, ..Expert::default() }
+    }
+
     pub fn reset(&mut self) {
         self.phase = Phase::Rise;
         self.grip = None;
+        self.phase_steps = 0;
+    }
+
+    /// The style this episode follows (chosen at its first step when planning).
+    pub fn style(&self) -> Style {
+        self.style
     }
 
     /// The expert as a policy for demonstration collection (`gsl_rl::dapg::collect_successes`):
@@ -66,16 +154,47 @@ impl Expert {
     /// The action for the current state of `env` (which must have been reset), of the env's
     /// action length.
     pub fn act(&mut self, env: &TurnFaucet) -> Vec<f32> {
-        let p = env.privileged().expect("expert needs a running episode");
-        let target = self.target(&p, env.config.agent == AgentKind::Panda);
+        let panda = env.config.agent == AgentKind::Panda;
+        if self.plan && panda && env.episode_start().is_some_and(|(_, _, steps)| steps == 0) {
+            self.reset();
+            self.style = rehearse(env);
+        }
+        let mut p = env.privileged().expect("expert needs a running episode");
+        if panda {
+            p.grasp += p.radial * self.style.radial_shift;
+            p.lever_arm += self.style.radial_shift;
+        }
+        if self.style.regrip
+            && self.phase == Phase::Push
+            && self.grip.is_some_and(|(_, angle0)| (p.angle - angle0).abs() > REGRIP_TURN)
+        {
+            self.phase = Phase::Rise;
+            self.grip = None;
+        }
+        // Stuck on the way in (the hand against the object): start over from above, with the
+        // grip chosen afresh for where the handle is now.
+        if panda && !matches!(self.phase, Phase::Push | Phase::Rise) && self.phase_steps > STUCK_STEPS {
+            self.phase = Phase::Rise;
+            self.grip = None;
+            self.phase_steps = 0;
+        }
+        let before = self.phase;
+        let target = self.target(&p, panda);
+        self.phase_steps = if self.phase == before { self.phase_steps + 1 } else { 0 };
         match env.config.agent {
             AgentKind::Fingertip => {
                 let a = (target - p.ee) / env.config.action_scale;
                 a.clamp(Vector::splat(-1.0), Vector::splat(1.0)).to_array().to_vec()
             }
             AgentKind::Panda => {
-                let (grip0, angle0) = *self.grip.get_or_insert_with(|| (grip_orientation(env, &p), p.angle));
-                let grip = Rotation::from_axis_angle(p.axis, p.angle - angle0) * grip0;
+                let style = self.style;
+                let (grip0, angle0) =
+                    *self.grip.get_or_insert_with(|| (grip_orientation(env, &p, style), p.angle));
+                let grip = if style.fixed_grip {
+                    grip0
+                } else {
+                    Rotation::from_axis_angle(p.axis, p.angle - angle0) * grip0
+                };
                 panda_action(env, &p, target, grip)
             }
         }
@@ -87,8 +206,12 @@ impl Expert {
         let behind = p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP);
         // Come in along the handle's own axis, from far enough out to clear what sticks out of
         // the body beside it (a spout under a wall-mounted handle, say).
-        let reach = if p.outward.z.abs() > 0.7 { CLEARANCE } else { FAR_CLEARANCE };
-        let approach = behind + p.outward * reach;
+        let approach = if panda && self.style.from_above {
+            behind + Vector::Z * CLEARANCE
+        } else {
+            let reach = if p.outward.z.abs() > 0.7 { CLEARANCE } else { FAR_CLEARANCE };
+            behind + p.outward * reach
+        };
         let safe_z = approach.z.max(p.object_top + 0.03);
         let over = Vector::new(approach.x, approach.y, safe_z);
         let near = |a: Vector, tol: f32| (p.ee - a).length() < tol;
@@ -115,7 +238,8 @@ impl Expert {
                         // Aim a little ahead of the pads' contact on the handle's own circle:
                         // the TCP goes round the axis with it, at its height and radius.
                         let contact = p.grasp - p.tangent * PANDA_CONTACT;
-                        let turn = (PANDA_PUSH_ARC / p.lever_arm.max(0.01)).min(0.5);
+                        let arc = if self.style.strong_push { PANDA_STRONG_PUSH_ARC } else { PANDA_PUSH_ARC };
+                        let turn = (arc / p.lever_arm.max(0.01)).min(0.5);
                         let arm = contact - p.anchor;
                         return p.anchor + Rotation::from_axis_angle(p.axis, turn) * arm;
                     }
@@ -131,13 +255,45 @@ impl Expert {
     }
 }
 
-/// Fingers pointing along the handle's axis into it (−outward), the fingers' opening direction
-/// along the handle's radius, so the closed pads' narrow side meets the handle. The pads look
-/// the same turned half a turn about the fingers: of the two, the one whose wrist can follow
-/// the handle to its target angle (by inverse kinematics) and keeps farther from joint limits.
-fn grip_orientation(env: &TurnFaucet, p: &Privileged) -> Rotation {
-    let z = -p.outward;
-    let mut y = p.radial - z * p.radial.dot(z);
+/// Rehearses every style on a replay of `env`'s episode (at its first step): the first that
+/// succeeds, else the one that turned the handle farthest.
+fn rehearse(env: &TurnFaucet) -> Style {
+    let (seed, variation, _) = env.episode_start().expect("a running episode");
+    let mut replay = TurnFaucet::new(env.suite().clone(), env.config.clone());
+    let mut best = (f32::NEG_INFINITY, STYLES[0]);
+    for style in STYLES {
+        if replay.reset(seed, variation).is_err() {
+            return STYLES[0];
+        }
+        let mut expert = Expert::with_style(style);
+        let mut farthest = f32::NEG_INFINITY;
+        for _ in 0..env.config.max_steps {
+            let action = expert.act(&replay);
+            match replay.step(&action) {
+                Ok(step) if step.info.success => return style,
+                Ok(_) => farthest = farthest.max(replay.progress().unwrap_or(0.0)),
+                Err(_) => break,
+            }
+        }
+        if farthest > best.0 {
+            best = (farthest, style);
+        }
+    }
+    best.1
+}
+
+/// Fingers pointing along the handle's axis into it (−outward), or down onto it, the fingers'
+/// opening direction along the handle's radius (or its tangent), so the closed pads' narrow
+/// side meets the handle. The pads look the same turned half a turn about the fingers: of the
+/// two, the one whose wrist can follow the handle to its target angle (by inverse kinematics)
+/// and keeps farther from joint limits (or the other, if the style says so).
+fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation {
+    let z = if style.from_above { -Vector::Z } else { -p.outward };
+    let (first, second) = if style.tangent_span { (p.tangent, p.radial) } else { (p.radial, p.tangent) };
+    let mut y = first - z * first.dot(z);
+    if y.length() < 1e-3 {
+        y = second - z * second.dot(z);
+    }
     if y.length() < 1e-3 {
         y = z.any_orthonormal_vector();
     }
@@ -167,7 +323,7 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged) -> Rotation {
             _ => -2.0,
         }
     };
-    if margin(b) > margin(a) {
+    if (margin(b) > margin(a)) != style.other_flip {
         b
     } else {
         a

@@ -566,6 +566,8 @@ pub fn switch_range(lower: f32, upper: f32, fraction: f32) -> (f32, f32) {
 
 struct Episode {
     scene: Scene,
+    /// What `reset` was called with: the episode is a function of these and the config.
+    seed: u64,
     variation: usize,
     handle: HandleGeometry,
     target_angle: f32,
@@ -615,7 +617,20 @@ impl TurnFaucet {
         self.episode.as_ref().map_or(0, |e| e.ik_failures)
     }
 
-    /// The current angle of the target joint and its target (None before the first reset).
+    /// The episode's `(seed, variation)` and its control steps so far (None before the first
+    /// reset): a fresh env with the same suite and config, reset with these, replays it.
+    pub fn episode_start(&self) -> Option<(u64, usize, usize)> {
+        self.episode.as_ref().map(|e| (e.seed, e.variation, e.steps))
+    }
+
+    /// The episode's progress: how far the target joint has come from its start towards its
+    /// target, 0 at the start and 1 at the target (None before the first reset).
+    pub fn progress(&self) -> Option<f32> {
+        let ep = self.episode.as_ref()?;
+        let (angle, _) = ep.scene.joint_state(ep.handle.joint);
+        Some((angle - ep.lower) / (ep.target_angle - ep.lower))
+    }
+
     /// The id of the episode's variation (None before the first reset).
     pub fn variation_id(&self) -> Option<&str> {
         let ep = self.episode.as_ref()?;
@@ -628,6 +643,7 @@ impl TurnFaucet {
         Some(ep.scene.plan.joints[ep.handle.joint].child_body)
     }
 
+    /// The current angle of the target joint and its target (None before the first reset).
     pub fn target_joint(&self) -> Option<(f32, f32)> {
         let ep = self.episode.as_ref()?;
         Some((ep.scene.joint_state(ep.handle.joint).0, ep.target_angle))
@@ -819,6 +835,7 @@ impl Env for TurnFaucet {
         self.episode = Some(Episode {
             object_top,
             scene,
+            seed,
             variation,
             handle,
             target_angle,

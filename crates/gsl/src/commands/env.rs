@@ -6,6 +6,7 @@ use gsl_env::faucet::generator::{self, DEFAULT_SUITE_SEED, DEFAULT_SUITE_SIZE};
 use gsl_env::faucet::{urdf, FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::Env;
 use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -387,7 +388,9 @@ pub fn run(args: &EnvArgs) -> Result<()> {
         }
         EnvCommand::Rollout { id, policy, episodes, seed, json } if id == "all" => {
             let suite = Arc::new(suite);
+            // One variation per core (each report is a function of its own seeds).
             let reports: Vec<RolloutReport> = (0..suite.len())
+                .into_par_iter()
                 .map(|v| rollout(suite.clone(), &task, v, *policy, *episodes, *seed))
                 .collect::<Result<_>>()?;
             let mut families: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
