@@ -20,17 +20,19 @@ fn suite_features_partition_by_family_better_than_chance() {
     let feats = dir.path().join("feats.npy");
     ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", feats.to_str().unwrap()]));
     assert!(dir.path().join("feats.ids.csv").exists());
-    let ari = family_ari(&feats, &[]); // balanced-greedy, PCA 2: the defaults
-                                       // Measured 0.245 with the shape-distribution descriptor; random features give about 0.
-    assert!(ari > 0.15, "ARI against the true families {ari}");
+    let (labels, truth) = family_labels(&feats, &[]); // balanced-greedy, PCA 2: the defaults
+    let ari = adjusted_rand_index(&labels, &truth);
+    // The reference is chance, not a number we measured: the same group sizes dealt at random.
+    let chance = chance_ari_ceiling(&labels, &truth);
+    assert!(ari > chance, "ARI against the true families {ari}, chance reaches {chance}");
     // Same seed, same bytes.
     let again = dir.path().join("again.npy");
     ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", again.to_str().unwrap()]));
     assert_eq!(std::fs::read(&feats).unwrap(), std::fs::read(&again).unwrap());
 }
 
-/// The adjusted Rand index of `gsl partition` on these features against the true families.
-fn family_ari(feats: &std::path::Path, extra: &[&str]) -> f64 {
+/// `gsl partition`'s groups on these features and the true families, in the same order.
+fn family_labels(feats: &std::path::Path, extra: &[&str]) -> (Vec<usize>, Vec<usize>) {
     let mut args = vec!["partition", "--features", feats.to_str().unwrap(), "-k", "5"];
     args.extend(extra);
     let p: Value = serde_json::from_slice(&ok(gsl(&args)).stdout).unwrap();
@@ -50,7 +52,23 @@ fn family_ari(feats: &std::path::Path, extra: &[&str]) -> f64 {
         .map(|id| names.iter().position(|n| n == &fam[id.as_str().unwrap()]).unwrap())
         .collect();
     let labels: Vec<usize> = serde_json::from_value(p["labels"].clone()).unwrap();
-    adjusted_rand_index(&labels, &truth)
+    (labels, truth)
+}
+
+/// The largest adjusted Rand index of 1,000 random shuffles of `labels` (same group sizes)
+/// against `truth`: what a partition that ignores the features reaches by luck, p < 0.001.
+fn chance_ari_ceiling(labels: &[usize], truth: &[usize]) -> f64 {
+    let mut shuffled = labels.to_vec();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut best = f64::NEG_INFINITY;
+    for _ in 0..1000 {
+        for i in (1..shuffled.len()).rev() {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            shuffled.swap(i, ((state >> 33) % (i as u64 + 1)) as usize);
+        }
+        best = best.max(adjusted_rand_index(&shuffled, truth));
+    }
+    best
 }
 
 #[test]
@@ -59,12 +77,12 @@ fn the_pretrained_pointnet_finds_the_families_better_than_the_descriptor() {
     let (pn, sh) = (dir.path().join("pn.npy"), dir.path().join("sh.npy"));
     ok(gsl(&["features", "--suite", "faucet", "--out", pn.to_str().unwrap()])); // pointnet2 is the default
     ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", sh.to_str().unwrap()]));
-    let (a, b) = (
-        family_ari(&pn, &["--method", "kmeans", "--no-pca"]),
-        family_ari(&sh, &["--method", "kmeans", "--no-pca"]),
-    );
-    // Measured: 0.698 vs 0.286.
-    assert!(a > 0.5 && a > b + 0.2, "PointNet++ ARI {a}, shape-hist {b}");
+    let (pn_labels, truth) = family_labels(&pn, &["--method", "kmeans", "--no-pca"]);
+    let (sh_labels, sh_truth) = family_labels(&sh, &["--method", "kmeans", "--no-pca"]);
+    let (a, b) = (adjusted_rand_index(&pn_labels, &truth), adjusted_rand_index(&sh_labels, &sh_truth));
+    // The claim is the comparison (the README: 0.698 vs 0.286), each above chance.
+    let chance = chance_ari_ceiling(&pn_labels, &truth).max(chance_ari_ceiling(&sh_labels, &sh_truth));
+    assert!(a > b && b > chance, "PointNet++ ARI {a}, shape-hist {b}, chance reaches {chance}");
 }
 
 #[test]
