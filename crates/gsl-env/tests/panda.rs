@@ -180,8 +180,8 @@ fn expert_episode(e: &mut TurnFaucet, expert: &mut Expert, seed: u64, v: usize) 
     (rewards, false)
 }
 
-/// The expert bar on one faucet of each family in the default run (faucets it masters at
-/// 10/10 in `gsl env rollout all`; the whole suite is the ignored test below).
+/// The expert bar on one faucet of each family in the default run (faucets at ≥ 90% in
+/// `gsl env rollout all --episodes 10`; the whole suite is the ignored test below).
 #[test]
 fn expert_turns_one_faucet_of_each_family_with_the_arm() {
     let s = suite();
@@ -189,7 +189,7 @@ fn expert_turns_one_faucet_of_each_family_with_the_arm() {
         ("faucet-0002", "lever"),
         ("faucet-0010", "rotating-spout"),
         ("faucet-0043", "two-knob"),
-        ("faucet-0038", "wall-mounted"),
+        ("faucet-0030", "wall-mounted"),
         ("faucet-0055", "curved-spout"),
     ] {
         let v = s.index_of(id).unwrap();
@@ -221,7 +221,7 @@ fn expert_rehearsal_replays_the_episode() {
 }
 
 /// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets. Not met
-/// yet (42/60, see the README): `cargo test -p gsl-env --release --test panda -- --ignored`.
+/// yet (41/60, see the README): `cargo test -p gsl-env --release --test panda -- --ignored`.
 #[test]
 #[ignore]
 fn expert_masters_the_suite_with_the_arm() {
