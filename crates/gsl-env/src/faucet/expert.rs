@@ -74,6 +74,9 @@ pub struct Style {
     pub regrip: bool,
     /// Aim the push further ahead of the handle ([`PANDA_STRONG_PUSH_ARC`]).
     pub strong_push: bool,
+    /// Meet the handle this far (m) out along its axis from its grasp point, so the fingertips
+    /// keep off the surface it is mounted on (a wall plate, a column).
+    pub shallow: f32,
 }
 
 /// Control steps the Panda tries to reach a waypoint before it starts over.
@@ -90,10 +93,11 @@ const PLAIN: Style = Style {
     fixed_grip: false,
     regrip: false,
     strong_push: false,
+    shallow: 0.0,
 };
 
 /// The styles the planning expert rehearses, in order of preference.
-pub const STYLES: [Style; 14] = [
+pub const STYLES: [Style; 17] = [
     PLAIN,
     Style { other_flip: true, ..PLAIN },
     Style { tangent_span: true, ..PLAIN },
@@ -108,6 +112,9 @@ pub const STYLES: [Style; 14] = [
     Style { regrip: true, radial_shift: 0.015, ..PLAIN },
     Style { strong_push: true, ..PLAIN },
     Style { strong_push: true, radial_shift: 0.015, ..PLAIN },
+    Style { shallow: 0.008, ..PLAIN },
+    Style { shallow: 0.008, radial_shift: 0.015, ..PLAIN },
+    Style { shallow: 0.008, from_above: true, ..PLAIN },
 ];
 
 /// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
@@ -161,7 +168,7 @@ impl Expert {
         }
         let mut p = env.privileged().expect("expert needs a running episode");
         if panda {
-            p.grasp += p.radial * self.style.radial_shift;
+            p.grasp += p.radial * self.style.radial_shift + p.outward * self.style.shallow;
             p.lever_arm += self.style.radial_shift;
         }
         if self.style.regrip
