@@ -81,13 +81,14 @@ impl TaskArgs {
 
     /// The task config the flags ask for, over `base`, validated.
     pub fn over(&self, base: &TaskConfig) -> Result<TaskConfig> {
-        let mut table = toml::Table::new();
-        table.insert("task".into(), toml::Value::Table(toml::Table::try_from(base).expect("serialisable")));
-        crate::pipeline::config::merge_user(&mut table, self.overlay());
-        let task: TaskConfig =
-            table.remove("task").expect("present").try_into().map_err(|e: toml::de::Error| {
-                anyhow::anyhow!("--agent/--obs/--controller: {}", e.message())
-            })?;
+        /// Just the `[task]` table of a config.
+        #[derive(Serialize, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct TaskOnly {
+            task: TaskConfig,
+        }
+        let layered = crate::pipeline::config::layered(&TaskOnly { task: base.clone() }, self.overlay());
+        let task = layered.context("--agent/--obs/--controller")?.task;
         task.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(task)
     }

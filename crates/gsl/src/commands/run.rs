@@ -49,11 +49,7 @@ impl RunArgs {
         let base = RunConfig::preset(self.preset.unwrap_or(Preset::Quick));
         // The file's keys, then the flags' over them, then both over the preset.
         let mut user = match &self.config {
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("cannot read config {}", p.display()))?;
-                crate::pipeline::config::parse_toml(&text).with_context(|| p.display().to_string())?
-            }
+            Some(p) => crate::pipeline::config::read_toml(p)?,
             None => toml::Table::new(),
         };
         crate::pipeline::config::merge_toml(&mut user, self.task.overlay());

@@ -3,7 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
-use crate::pipeline::config::{legacy_task_agent, merge_toml, merge_user};
+use crate::pipeline::config::{layered, legacy_task_agent, merge_toml, parse_toml, read_toml};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
@@ -44,11 +44,7 @@ impl TrainConfig {
     /// keys are errors naming the key.
     pub fn load(path: Option<&Path>, env: EnvName, task: &super::env::TaskArgs) -> Result<TrainConfig> {
         let mut user = match path {
-            Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read config {}", path.display()))?;
-                toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?
-            }
+            Some(path) => read_toml(path)?,
             None => toml::Table::new(),
         };
         merge_toml(&mut user, task.overlay());
@@ -57,11 +53,7 @@ impl TrainConfig {
     }
 
     fn from_table(user: toml::Table, env: EnvName) -> Result<TrainConfig> {
-        let mut base = toml::Table::try_from(TrainConfig::for_env(env)).expect("serialisable");
-        merge_user(&mut base, user);
-        let cfg: TrainConfig = toml::Value::Table(base)
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
+        let cfg = layered(&TrainConfig::for_env(env), user)?;
         cfg.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
         cfg.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
         Ok(cfg)
@@ -69,7 +61,7 @@ impl TrainConfig {
 
     /// A run directory's `config.toml` (one without `[task] agent` means the fingertip task).
     pub fn parse_saved(text: &str) -> Result<TrainConfig> {
-        let mut user: toml::Table = toml::from_str(text)?;
+        let mut user = parse_toml(text)?;
         legacy_task_agent(&mut user);
         Self::from_table(user, EnvName::Faucet)
     }

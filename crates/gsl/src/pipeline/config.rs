@@ -344,9 +344,8 @@ impl RunConfig {
 
     /// `base` with the keys of a TOML file over it; an unknown key is an error naming it.
     pub fn load_over(base: RunConfig, path: &Path) -> Result<RunConfig> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config {}", path.display()))?;
-        Self::parse_over(base, &text).with_context(|| path.display().to_string())
+        let user = read_toml(path)?;
+        Self::table_over(base, user).with_context(|| path.display().to_string())
     }
 
     pub fn parse_over(base: RunConfig, text: &str) -> Result<RunConfig> {
@@ -363,11 +362,7 @@ impl RunConfig {
 
     /// `base` with a parsed user table over it (see [`merge_user`]), validated.
     pub fn table_over(base: RunConfig, user: toml::Table) -> Result<RunConfig> {
-        let mut table = toml::Table::try_from(base).expect("serialisable");
-        merge_user(&mut table, user);
-        let cfg: RunConfig = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))?;
+        let cfg = layered(&base, user)?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -487,6 +482,22 @@ impl RunConfig {
         }
         Ok(())
     }
+}
+
+/// A TOML file as a table; an error names the file (and the line, see [`parse_toml`]).
+pub fn read_toml(path: &Path) -> Result<toml::Table> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+    parse_toml(&text).with_context(|| path.display().to_string())
+}
+
+/// `user`'s keys over `base` (see [`merge_user`]), read back as a `T`: the one way a config
+/// file, a run directory's `config.toml` and the command line's flags become settings. An
+/// unknown key or a wrong type is an error naming it (the types deny unknown fields).
+pub fn layered<T: Serialize + serde::de::DeserializeOwned>(base: &T, user: toml::Table) -> Result<T> {
+    let mut table = toml::Table::try_from(base).expect("settings serialise to TOML");
+    merge_user(&mut table, user);
+    toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.message()))
 }
 
 /// A TOML document as a table; an error says the line and shows it (the parser's own message
