@@ -24,16 +24,9 @@ pub type CurvePoint = (u64, Option<f64>, Option<f64>);
 /// The (steps, success, return) rows of a metrics.csv.
 pub fn curve(path: &Path) -> Vec<CurvePoint> {
     let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
-    text.lines()
-        .skip(1)
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some((
-                f.get(1)?.parse().ok()?,
-                f.get(4).and_then(|x| x.parse().ok()),
-                f.get(3).and_then(|x| x.parse().ok()),
-            ))
-        })
+    crate::training::metrics_rows(&text)
+        .into_iter()
+        .filter_map(|(_, row)| row.map(|r| (r.steps, r.success_rate, r.mean_return)))
         .collect()
 }
 

@@ -15,6 +15,44 @@ use std::sync::Arc;
 pub const METRICS_FILE: &str = "metrics.csv";
 const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
 
+/// One row of a metrics.csv, read by column name (the columns of `METRICS_HEADER`; the return
+/// and success are empty in an update that finished no episode).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct MetricsRow {
+    pub update: u64,
+    pub steps: u64,
+    pub episodes: u64,
+    pub mean_return: Option<f64>,
+    pub success_rate: Option<f64>,
+    pub pg_loss: f64,
+    pub v_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_frac: f64,
+    pub explained_variance: f64,
+    pub epochs_run: u64,
+    pub learning_rate: f64,
+    pub samples_per_second: f64,
+}
+
+/// The rows of a metrics.csv's text, each with its line as written (`None` for a row that is
+/// not a whole, well-typed row).
+pub fn metrics_rows(text: &str) -> Vec<(&str, Option<MetricsRow>)> {
+    let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let Ok(header) = reader.headers().cloned() else { return Vec::new() };
+    // One row per line (no field of ours holds a comma or a newline): keep the text too, so a
+    // resumed run rewrites the rows it keeps byte for byte.
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let mut one = csv::ReaderBuilder::new().has_headers(false).from_reader(line.as_bytes());
+            let row =
+                one.records().next().and_then(|r| r.ok()).and_then(|r| r.deserialize(Some(&header)).ok());
+            (line, row)
+        })
+        .collect()
+}
+
 fn metrics_row(s: &UpdateStats) -> String {
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     format!(
@@ -47,16 +85,15 @@ fn metrics_upto(path: &Path, upto: u64) -> Result<String> {
         Err(_) if upto == 0 => return Ok(out),
         Err(e) => bail!("{}: cannot read ({e}), but the checkpoint is at update {upto}", path.display()),
     };
-    let columns = METRICS_HEADER.split(',').count();
     let mut next = 1u64;
-    for line in text.lines().skip(1) {
-        let Some(u) = line.split(',').next().and_then(|u| u.parse::<u64>().ok()) else {
+    for (line, row) in metrics_rows(&text) {
+        let Some(row) = row else {
             bail!("{}: damaged row '{line}'; restore the file or redo the phase", path.display());
         };
-        if u > upto {
+        if row.update > upto {
             break;
         }
-        if u != next || line.split(',').count() != columns {
+        if row.update != next {
             bail!(
                 "{}: damaged at update {next} (row '{line}'); restore the file or redo the phase",
                 path.display()
@@ -116,15 +153,16 @@ impl Plateau {
 
 /// The mean-return column of a metrics.csv (what `Plateau` reads after a resume).
 fn returns_in(metrics: &str) -> Vec<f64> {
-    let mut out = Vec::new();
     let mut last = 0.0;
-    for line in metrics.lines().skip(1) {
-        if let Some(r) = line.split(',').nth(3).and_then(|r| r.parse::<f64>().ok()) {
-            last = r;
-        }
-        out.push(last);
-    }
-    out
+    metrics_rows(metrics)
+        .into_iter()
+        .map(|(_, row)| {
+            if let Some(r) = row.and_then(|r| r.mean_return) {
+                last = r;
+            }
+            last
+        })
+        .collect()
 }
 
 /// The loop every trainer in gsl runs: collect, update (with DAPG's demo term when given),
@@ -282,4 +320,31 @@ pub fn evaluate(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_rows_read_by_column_name() {
+        let stats = UpdateStats {
+            update: 1,
+            steps: 4000,
+            mean_return: None,
+            success_rate: Some(0.5),
+            ..Default::default()
+        };
+        let text = format!("{METRICS_HEADER}\n{}\n1,2,3\n", metrics_row(&stats));
+        let rows = metrics_rows(&text);
+        assert_eq!(rows.len(), 2);
+        let row = rows[0].1.as_ref().expect("a whole row");
+        assert_eq!((row.update, row.steps, row.mean_return, row.success_rate), (1, 4000, None, Some(0.5)));
+        assert_eq!(rows[0].0, metrics_row(&stats));
+        assert!(rows[1].1.is_none(), "a short row is not a row");
+        // Columns in another order are still found by name.
+        let swapped = "steps,update,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second\n8000,2,1,-3.5,,0,0,0,0,0,0,10,0.0003,100\n";
+        let row = metrics_rows(swapped)[0].1.clone().expect("a whole row");
+        assert_eq!((row.update, row.steps, row.mean_return, row.success_rate), (2, 8000, Some(-3.5), None));
+    }
 }
