@@ -180,8 +180,8 @@ impl Rollout {
     }
 }
 
-/// Numbers from one update, for metrics.csv.
-#[derive(Debug, Clone, Default, Serialize)]
+/// Numbers from one update: a row of metrics.csv (its columns, by name).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct UpdateStats {
     pub update: u64,
     pub steps: u64,

@@ -15,29 +15,9 @@ use std::sync::Arc;
 pub const METRICS_FILE: &str = "metrics.csv";
 const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
 
-/// One row of a metrics.csv, read by column name (the columns of `METRICS_HEADER`; the return
-/// and success are empty in an update that finished no episode).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct MetricsRow {
-    pub update: u64,
-    pub steps: u64,
-    pub episodes: u64,
-    pub mean_return: Option<f64>,
-    pub success_rate: Option<f64>,
-    pub pg_loss: f64,
-    pub v_loss: f64,
-    pub entropy: f64,
-    pub approx_kl: f64,
-    pub clip_frac: f64,
-    pub explained_variance: f64,
-    pub epochs_run: u64,
-    pub learning_rate: f64,
-    pub samples_per_second: f64,
-}
-
-/// The rows of a metrics.csv's text, each with its line as written (`None` for a row that is
-/// not a whole, well-typed row).
-pub fn metrics_rows(text: &str) -> Vec<(&str, Option<MetricsRow>)> {
+/// The rows of a metrics.csv's text, read by column name, each with its line as written
+/// (`None` for a row that is not a whole, well-typed row).
+pub fn metrics_rows(text: &str) -> Vec<(&str, Option<UpdateStats>)> {
     let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
     let Ok(header) = reader.headers().cloned() else { return Vec::new() };
     // One row per line (no field of ours holds a comma or a newline): keep the text too, so a
