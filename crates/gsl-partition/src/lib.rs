@@ -20,6 +20,7 @@
 //! ```
 
 pub mod balanced;
+pub mod classes;
 pub mod error;
 pub mod kmeans;
 pub mod metrics;

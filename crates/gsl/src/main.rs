@@ -14,8 +14,8 @@ struct Cli {
 enum Command {
     /// The whole GSL-PCD pipeline in a run directory (resumes an existing one).
     Run(run::RunArgs),
-    /// The paper's comparison of partitions (random-4/6/8, k-means, balanced) over seeds.
-    Experiment(run::RunArgs),
+    /// The paper's comparison of partitions over seeds, with controls and intervals.
+    Experiment(run::ExperimentArgs),
     /// Train one specialist of a run (what a Slurm array task runs).
     Specialist(run::SpecialistArgs),
     /// Write report.md and plots for a run directory (finished or still running).

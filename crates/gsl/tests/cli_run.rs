@@ -172,11 +172,13 @@ fn bad_configs_and_damaged_runs_are_clear_errors() {
 }
 
 #[test]
-fn an_experiment_shares_one_generalist_and_tabulates_every_arm() {
+fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("exp.toml");
-    let text = TINY.replace("steps = 30000", "steps = 4000")
-        + "[experiment]\narms = [\"random-2\", \"balanced-greedy-2\"]\nseeds = 2\nfinetune = false\n";
+    // Phase 2 on the first seed's arms only: the tiny budget's second generalist may have no
+    // deterministic success to take demos from.
+    let text = TINY.replace("max_episodes = 10", "max_episodes = 40")
+        + "[experiment]\narms = [\"random-2\", \"balanced-greedy-2\"]\none_seed_arms = [\"oracle-2\", \"continued-selected-2\"]\nseeds = 2\nfinetune_arms = [\"oracle-2\", \"continued-selected-2\"]\nfinetune_control = [\"oracle-2\"]\n";
     std::fs::write(&cfg, text).unwrap();
     let exp = dir.path().join("exp");
     let out = ok(gsl()
@@ -184,26 +186,93 @@ fn an_experiment_shares_one_generalist_and_tabulates_every_arm() {
         .output()
         .unwrap());
     let md = String::from_utf8_lossy(&out.stdout);
-    assert!(md.contains("Table 2") && md.contains("Table 3"), "{md}");
-    let gen = std::fs::read(exp.join("shared/phases/generalist/checkpoint.safetensors")).unwrap();
-    for arm in ["random-2", "balanced-greedy-2"] {
-        assert!(md.contains(&format!("| {arm} | 2 |")), "{md}");
-        for s in 0..2 {
-            let run = exp.join("arms").join(arm).join(format!("seed-{s}"));
+    assert!(md.contains("Table 2") && md.contains("Table 3") && md.contains("Paired differences"), "{md}");
+    let seeds = exp.join("seeds");
+    let gen = |s: u64| {
+        std::fs::read(seeds.join(format!("seed-{s}/shared/phases/generalist/checkpoint.safetensors")))
+            .unwrap()
+    };
+    assert!(gen(0) != gen(1), "the seeds share a generalist");
+    for (arm, n) in [("random-2", 2), ("balanced-greedy-2", 2), ("oracle-2", 1), ("continued-selected-2", 1)]
+    {
+        for s in 0..n {
+            let run = seeds.join(format!("seed-{s}/arms/{arm}"));
             let copied = std::fs::read(run.join("phases/generalist/checkpoint.safetensors")).unwrap();
-            assert!(copied == gen, "{arm} seed {s} trained its own generalist");
-            assert!(run.join("phases/specialist-1/DONE").exists());
-            assert!(!run.join("phases/finetune").exists(), "finetune = false still fine-tuned");
+            assert!(copied == gen(s), "{arm} seed {s} does not start from its seed's generalist");
+            assert!(exp.join(format!("results/{arm}/seed-{s}.json")).exists(), "{arm} seed {s}");
         }
+        assert!(
+            !exp.join(format!("results/{arm}/seed-{n}.json")).exists(),
+            "{arm} ran more seeds than asked"
+        );
     }
+    // The continued generalist trains k x specialist steps and has no specialists.
+    let cont = seeds.join("seed-0/arms/continued-selected-2/phases");
+    assert!(cont.join("continued/DONE").exists() && !cont.join("specialist-0").exists());
+    assert!(
+        !seeds.join("seed-0/arms/random-2/phases/finetune").exists(),
+        "random-2 was not asked to fine-tune"
+    );
+    // The oracle's groups are families: faucets of one family share a group.
+    let part: Value = serde_json::from_slice(
+        &std::fs::read(seeds.join("seed-0/arms/oracle-2/phases/partition/partition.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(part["method"], "oracle");
+    // The tiny suite: two two-knob faucets (0 and 2), a lever and a rotating spout; k = 2 merges
+    // the two single ones.
+    assert_eq!(part["groups"], serde_json::json!([[0, 2], [1, 3]]));
+    // The control fine-tunes with the demo term off, from the same specialists.
+    let ctl = seeds.join("seed-0/arms/oracle-2.ppo-finetune");
+    assert!(std::fs::read_to_string(ctl.join("config.toml")).unwrap().contains("lambda0 = 0.0"));
+    assert_eq!(
+        std::fs::read(ctl.join("phases/demos/demos.safetensors")).unwrap(),
+        std::fs::read(seeds.join("seed-0/arms/oracle-2/phases/demos/demos.safetensors")).unwrap()
+    );
     let results: Value =
         serde_json::from_slice(&std::fs::read(exp.join("experiment.json")).unwrap()).unwrap();
-    assert_eq!(results["arms"].as_array().unwrap().len(), 4);
-    // Re-running finds everything done and writes the same tables.
+    assert_eq!(results["records"].as_array().unwrap().len(), 2 + 2 + 1 + 1 + 1);
+    assert_eq!(results["generalists"].as_array().unwrap().len(), 2);
+    let pcd =
+        results["differences"].as_array().unwrap().iter().find(|d| d["name"] == "PCD-2 − random-2").unwrap();
+    assert_eq!(pcd["deterministic"]["cells"], 8, "2 seeds x 4 selected faucets, paired");
+    assert!(exp.join("experiment.png").exists());
+    // Re-running finds everything done and writes the same tables; so does --tables-from on a
+    // copy of the results folder alone.
     let table = std::fs::read_to_string(exp.join("experiment.md")).unwrap();
     assert!(md.contains(&table));
     ok(gsl().args(["experiment", "--run-dir", p(&exp), "--quiet"]).output().unwrap());
     assert_eq!(std::fs::read_to_string(exp.join("experiment.md")).unwrap(), table);
+    let copy = dir.path().join("committed");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in walk(&exp.join("results")) {
+        let rel = e.strip_prefix(exp.join("results")).unwrap();
+        std::fs::create_dir_all(copy.join(rel).parent().unwrap()).unwrap();
+        std::fs::copy(&e, copy.join(rel)).unwrap();
+    }
+    ok(gsl().args(["experiment", "--tables-from", p(&copy)]).output().unwrap());
+    assert_eq!(std::fs::read_to_string(copy.join("experiment.md")).unwrap(), table);
+    // An edited result file is refused, naming it.
+    let f = copy.join("random-2/seed-1.json");
+    std::fs::write(&f, std::fs::read_to_string(&f).unwrap().replace("\"seed\": 1", "\"seed\": 7")).unwrap();
+    err(gsl().args(["experiment", "--tables-from", p(&copy)]).output().unwrap(), &["seed-1.json"]);
+    err(
+        gsl().args(["experiment", "--tables-from", p(dir.path())]).output().unwrap(),
+        &["not an experiment's results folder"],
+    );
+}
+
+fn walk(d: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
 }
 
 /// The hand-written PartNet-Mobility-style folders (two faucets) of the env crate's tests.

@@ -145,8 +145,29 @@ fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {
     Ok(())
 }
 
-/// `gsl experiment`: the paper's partition comparison from one shared generalist.
-pub fn experiment(args: &RunArgs) -> Result<()> {
+#[derive(Debug, clap::Args)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Only build the tables (experiment.md, experiment.json, experiment.png) from the result
+    /// files of an experiment's `results/` folder, or a committed copy of one, into that folder.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["run_dir", "config", "preset", "seed"])]
+    pub tables_from: Option<PathBuf>,
+}
+
+/// `gsl experiment`: the paper's partition comparison, one generalist per seed, with controls
+/// and intervals.
+pub fn experiment(args: &ExperimentArgs) -> Result<()> {
+    if let Some(results) = &args.tables_from {
+        let (_, md) = crate::pipeline::experiment::write_tables(results, results)?;
+        if args.run.json {
+            out!("{}", std::fs::read_to_string(results.join("experiment.json"))?)?;
+        } else {
+            out!("{md}")?;
+        }
+        return Ok(());
+    }
+    let args = &args.run;
     let requested = args.requested()?;
     if args.print_config {
         out!("{}", requested.unwrap_or_else(|| RunConfig::preset(Preset::Quick)).to_toml())?;

@@ -30,6 +30,17 @@ pub enum Selection {
     All,
 }
 
+/// Where the specialists' groups come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum GroupsFrom {
+    /// `[partition] method` on the selected variations' features.
+    #[default]
+    Features,
+    /// The generator's true families, merged or split to k (`gsl_partition::classes::regroup`).
+    Families,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SuiteConfig {
@@ -101,6 +112,9 @@ impl Default for EvalConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct PartitionSection {
     pub selection: Selection,
+    /// What the groups come from: the features (`method` on them) or the generator's families
+    /// (`families`: the oracle, merged or split to k; built-in suite only).
+    pub groups: GroupsFrom,
     pub method: Method,
     /// Number of specialists.
     pub k: usize,
@@ -122,6 +136,7 @@ impl Default for PartitionSection {
     fn default() -> Self {
         PartitionSection {
             selection: Selection::BelowMedian,
+            groups: GroupsFrom::Features,
             method: Method::BalancedGreedy,
             k: 4,
             encoder: Encoder::Pointnet2,
@@ -241,53 +256,117 @@ impl Default for SlurmConfig {
     }
 }
 
-/// `gsl experiment`: partitioning arms compared from one shared generalist (ignored by `gsl run`).
+/// `gsl experiment`: arms compared within each seed from that seed's generalist (ignored by
+/// `gsl run`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExperimentConfig {
-    /// "<method>-<k>" for method in random, kmeans, balanced-greedy, balanced-optimal.
+    /// Arms run for every seed (see [`Arm`] for the names).
     pub arms: Vec<String>,
-    /// Seeds per arm (root seeds seed, seed+1, ...).
+    /// Arms run for the first seed only (the secondary comparisons, where time is short).
+    pub one_seed_arms: Vec<String>,
+    /// Seeds (root seeds seed, seed+1, ...): each has its own generalist, evaluation and
+    /// selection, shared by its arms.
     pub seeds: usize,
-    /// Also run demos, the DAPG fine-tune and the final evaluation for every arm and seed.
+    /// Phase 2 (demos, DAPG fine-tune, final evaluation) at all.
     pub finetune: bool,
+    /// The arms that get phase 2 (each must be in `arms` or `one_seed_arms`).
+    pub finetune_arms: Vec<String>,
+    /// Phase 2 for the first this many seeds (it costs about as much as the specialists).
+    pub finetune_seeds: usize,
+    /// Arms whose phase 2 is also run with the demo term off (`lambda0 = 0`: plain PPO for the
+    /// same steps from the same generalist), the control for what the demos add.
+    pub finetune_control: Vec<String>,
 }
 
 impl Default for ExperimentConfig {
     fn default() -> Self {
+        let names = |a: &[&str]| a.iter().map(|s| s.to_string()).collect();
         ExperimentConfig {
-            arms: ["random-4", "random-6", "random-8", "kmeans-4", "balanced-greedy-4", "balanced-optimal-4"]
-                .map(String::from)
-                .to_vec(),
+            arms: names(&["random-4", "random-8", "balanced-greedy-4", "continued-selected-4"]),
+            one_seed_arms: names(&[
+                "random-6",
+                "kmeans-4",
+                "balanced-optimal-4",
+                "oracle-4",
+                "shape-hist-4",
+                "continued-all-4",
+            ]),
             seeds: 3,
             finetune: true,
+            finetune_arms: names(&["random-4", "random-8", "balanced-greedy-4", "continued-selected-4"]),
+            finetune_seeds: 3,
+            finetune_control: names(&["balanced-greedy-4"]),
         }
     }
 }
 
-/// One arm of an experiment.
+/// Which variations the continued generalist trains on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Arm {
-    pub method: Method,
-    pub k: usize,
+pub enum Scope {
+    Selected,
+    All,
+}
+
+/// One arm of an experiment, named as in `[experiment] arms`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arm {
+    /// `<method>-<k>` (random, kmeans, balanced-greedy, balanced-optimal): k specialists on a
+    /// partition of the selected variations' `[partition] encoder` features.
+    Partition { method: Method, k: usize },
+    /// `shape-hist-<k>`: balanced-greedy on the non-learned shape descriptor.
+    ShapeHist { k: usize },
+    /// `oracle-<k>`: groups from the generator's true families, merged or split to k.
+    Oracle { k: usize },
+    /// `continued-selected-<k>` / `continued-all-<k>`: no specialists; the generalist trains on
+    /// for k × `[specialist] steps` on the selected (or all) variations.
+    Continued { scope: Scope, k: usize },
+}
+
+impl Arm {
+    /// Specialists (or the continued generalist's budget in specialists).
+    pub fn k(&self) -> usize {
+        match *self {
+            Arm::Partition { k, .. }
+            | Arm::ShapeHist { k }
+            | Arm::Oracle { k }
+            | Arm::Continued { k, .. } => k,
+        }
+    }
 }
 
 impl std::str::FromStr for Arm {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Arm, String> {
-        let bad = || format!("arm '{s}': expected <method>-<k>, like random-4 or balanced-greedy-4");
+        let bad = || {
+            format!(
+                "arm '{s}': expected <method>-<k> (random, kmeans, balanced-greedy, balanced-optimal), shape-hist-<k>, oracle-<k>, continued-selected-<k> or continued-all-<k>"
+            )
+        };
         let (m, k) = s.rsplit_once('-').ok_or_else(bad)?;
         let k: usize = k.parse().map_err(|_| bad())?;
         if k == 0 {
             return Err(format!("arm '{s}': k must be at least 1"));
         }
-        Ok(Arm { method: m.parse().map_err(|e: String| format!("arm '{s}': {e}"))?, k })
+        Ok(match m {
+            "shape-hist" => Arm::ShapeHist { k },
+            "oracle" => Arm::Oracle { k },
+            "continued-selected" => Arm::Continued { scope: Scope::Selected, k },
+            "continued-all" => Arm::Continued { scope: Scope::All, k },
+            _ => Arm::Partition { method: m.parse().map_err(|e: String| format!("{}: {e}", bad()))?, k },
+        })
     }
 }
 
 impl std::fmt::Display for Arm {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}-{}", self.method, self.k)
+        match *self {
+            Arm::Partition { method, k } => write!(f, "{method}-{k}"),
+            Arm::ShapeHist { k } => write!(f, "shape-hist-{k}"),
+            Arm::Oracle { k } => write!(f, "oracle-{k}"),
+            Arm::Continued { scope: Scope::Selected, k } => write!(f, "continued-selected-{k}"),
+            Arm::Continued { scope: Scope::All, k } => write!(f, "continued-all-{k}"),
+        }
     }
 }
 
@@ -332,11 +411,22 @@ impl RunConfig {
                 c.demos = DemosConfig { per_variation: 5, max_episodes: 20 };
                 c.finetune.steps = 200_000;
                 c.final_eval.episodes = 20;
-                c.experiment.arms =
-                    ["random-3", "random-5", "kmeans-3", "balanced-greedy-3", "balanced-optimal-3"]
-                        .map(String::from)
-                        .to_vec();
-                c.experiment.seeds = 2;
+                let names = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+                c.experiment = ExperimentConfig {
+                    arms: names(&["random-3", "balanced-greedy-3", "continued-selected-3"]),
+                    one_seed_arms: names(&[
+                        "random-5",
+                        "kmeans-3",
+                        "balanced-optimal-3",
+                        "oracle-3",
+                        "shape-hist-3",
+                    ]),
+                    seeds: 2,
+                    finetune: true,
+                    finetune_arms: names(&["random-3", "balanced-greedy-3", "continued-selected-3"]),
+                    finetune_seeds: 2,
+                    finetune_control: names(&["balanced-greedy-3"]),
+                };
                 c
             }
         }
@@ -367,15 +457,37 @@ impl RunConfig {
         Ok(cfg)
     }
 
-    pub fn arms(&self) -> Result<Vec<Arm>> {
-        if self.experiment.arms.is_empty() {
+    /// Every arm of the experiment with the seeds it runs for (`arms` for all, then
+    /// `one_seed_arms` for the first; an arm in both runs for all), each name checked.
+    /// `finetune_arms` and `finetune_control` apply to the arms that run; a name there need not
+    /// be one of them (a config may narrow `arms` and keep the defaults).
+    pub fn arms(&self) -> Result<Vec<(Arm, usize)>> {
+        let e = &self.experiment;
+        if e.arms.is_empty() {
             bail!("[experiment] arms is empty");
         }
-        self.experiment
-            .arms
-            .iter()
-            .map(|a| a.parse().map_err(|e: String| anyhow::anyhow!("[experiment] {e}")))
-            .collect()
+        let parse =
+            |key: &str, a: &String| a.parse::<Arm>().map_err(|e| anyhow::anyhow!("[experiment] {key}: {e}"));
+        let mut out: Vec<(Arm, usize)> = Vec::new();
+        for (key, names, seeds) in [("arms", &e.arms, e.seeds), ("one_seed_arms", &e.one_seed_arms, 1)] {
+            let mut here = Vec::new();
+            for a in names {
+                let arm = parse(key, a)?;
+                if here.contains(&arm) {
+                    bail!("[experiment] {key}: arm '{a}' is listed twice");
+                }
+                here.push(arm);
+                if !out.iter().any(|(b, _)| *b == arm) {
+                    out.push((arm, seeds));
+                }
+            }
+        }
+        for (key, names) in [("finetune_arms", &e.finetune_arms), ("finetune_control", &e.finetune_control)] {
+            for a in names {
+                parse(key, a)?;
+            }
+        }
+        Ok(out)
     }
 
     /// The resolved config as written to a run directory.
@@ -635,13 +747,42 @@ mod tests {
     #[test]
     fn arms_parse_and_bad_ones_are_named() {
         let a: Arm = "balanced-greedy-4".parse().unwrap();
-        assert_eq!((a.method, a.k), (Method::BalancedGreedy, 4));
-        assert_eq!(a.to_string(), "balanced-greedy-4");
-        for bad in ["random", "spectral-4", "kmeans-0", "kmeans-x"] {
+        assert_eq!(a, Arm::Partition { method: Method::BalancedGreedy, k: 4 });
+        for name in [
+            "balanced-greedy-4",
+            "random-8",
+            "shape-hist-4",
+            "oracle-4",
+            "continued-selected-4",
+            "continued-all-8",
+        ] {
+            assert_eq!(name.parse::<Arm>().unwrap().to_string(), name);
+        }
+        assert_eq!("continued-all-8".parse::<Arm>().unwrap(), Arm::Continued { scope: Scope::All, k: 8 });
+        for bad in ["random", "spectral-4", "kmeans-0", "kmeans-x", "oracle-", "continued-4"] {
             let e =
                 RunConfig::parse_over(RunConfig::default(), &format!("[experiment]\narms = [\"{bad}\"]\n"))
                     .unwrap_err();
             assert!(format!("{e:#}").contains(bad), "{e:#}");
         }
+        for (text, needle) in [
+            ("arms = [\"random-4\", \"random-4\"]", "arms: arm 'random-4' is listed twice"),
+            ("finetune_arms = [\"oracle\"]", "finetune_arms: arm 'oracle'"),
+            ("finetune_control = [\"random-x\"]", "finetune_control: arm 'random-x'"),
+        ] {
+            let e =
+                RunConfig::parse_over(RunConfig::default(), &format!("[experiment]\n{text}\n")).unwrap_err();
+            assert!(format!("{e:#}").contains(needle), "{e:#}");
+        }
+        // A config written before one_seed_arms: its arms run for every seed, the default
+        // one-seed arms it also lists do too.
+        let c = RunConfig::parse_over(
+            RunConfig::default(),
+            "[experiment]\narms = [\"random-4\", \"random-6\"]\nseeds = 2\n",
+        )
+        .unwrap();
+        let arms = c.arms().unwrap();
+        assert_eq!(arms[1], (Arm::Partition { method: Method::Random, k: 6 }, 2));
+        assert!(arms.contains(&(Arm::Oracle { k: 4 }, 1)));
     }
 }

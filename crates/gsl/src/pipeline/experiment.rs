@@ -1,36 +1,146 @@
-//! `gsl experiment`: the paper's comparison of task partitions (its Tables 2 and 3). One
-//! generalist and its evaluation are shared; every arm (method, k) and seed is a run of its own
-//! under `arms/<arm>/seed-<s>/` that starts from copies of those two phases, so the arms differ
-//! only in how the selected variations are split. Each arm run resumes like any run.
+//! `gsl experiment`: the paper's comparison of task partitions (its Tables 2 and 3) with the
+//! controls it lacks, as a paired design. Every seed has its own generalist, evaluation and
+//! selection (`seeds/seed-<s>/shared/`); every arm of that seed is a run of its own
+//! (`seeds/seed-<s>/arms/<arm>/`) that starts from copies of those two phases, so within a seed
+//! the arms differ only in what they do with the selected variations. Each finished generalist
+//! and arm writes a small result file under `results/` (the part worth committing); the tables
+//! are built from those files alone, so an experiment spread over several sessions can be
+//! assembled from committed copies (`gsl experiment --tables-from DIR`).
 
-use super::config::{ExecutorKind, RunConfig};
+use super::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope};
 use super::progress::Progress;
-use super::{Run, RunSummary, DONE_FILE};
-use crate::fsio::{write_atomic, write_json};
-use anyhow::{Context, Result};
+use super::stats::{bootstrap, paired, Cell, Interval, Statistic, RESAMPLES};
+use super::{
+    read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, SuccessStats, CONTINUED, DONE_FILE,
+};
+use crate::features::Encoder;
+use crate::fsio::{read_json, write_atomic, write_json};
+use crate::training::VariationEval;
+use anyhow::{bail, Context, Result};
+use gsl_partition::Method;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// `experiment.json`: every arm's and seed's summary.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ExperimentResults {
-    pub arms: Vec<ArmResult>,
+/// Results folder of an experiment directory (what `--tables-from` reads).
+pub const RESULTS_DIR: &str = "results";
+/// The generalists' records inside it.
+const GENERALIST_DIR: &str = "generalist";
+/// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
+pub const CONTROL_SUFFIX: &str = ".ppo-finetune";
+
+/// Success in both evaluation modes (same episode seeds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Modes {
+    pub deterministic: f64,
+    pub stochastic: f64,
 }
 
+impl Modes {
+    fn of(r: &VariationEval) -> Modes {
+        Modes {
+            deterministic: r.deterministic.map_or(r.success_rate, |m| m.success_rate),
+            stochastic: r.stochastic.map_or(r.success_rate, |m| m.success_rate),
+        }
+    }
+    fn get(&self, deterministic: bool) -> f64 {
+        if deterministic {
+            self.deterministic
+        } else {
+            self.stochastic
+        }
+    }
+}
+
+/// One seed's generalist: `results/generalist/seed-<s>.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ArmResult {
+pub struct GeneralistRecord {
+    pub seed: u64,
+    pub root_seed: u64,
+    /// Steps it trained (the plateau rule may stop it before `[generalist] steps`).
+    pub steps: u64,
+    pub deterministic: SuccessStats,
+    pub stochastic: SuccessStats,
+    /// Faucets under 50% success with sampled actions.
+    pub under_half_stochastic: usize,
+    pub selected: Vec<String>,
+    /// Wall time of training and evaluation (the invocations that ran them; time before a kill
+    /// is not counted).
+    pub wall_s: f64,
+}
+
+/// One selected faucet in one arm and seed.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FaucetScore {
+    pub id: String,
+    pub family: Option<String>,
+    /// Its group (specialist index; 0 for the continued generalist).
+    pub group: usize,
+    pub generalist: Modes,
+    /// The policy trained for it: its specialist, or the continued generalist.
+    pub specialist: Modes,
+    pub finetuned: Option<Modes>,
+}
+
+/// One arm and seed: `results/<arm>/seed-<s>.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ArmRecord {
     pub arm: String,
     pub seed: u64,
-    pub summary: RunSummary,
+    pub root_seed: u64,
+    /// How the groups were made (method and features, or the oracle's rule).
+    pub grouping: String,
+    pub group_sizes: Vec<usize>,
+    pub specialist_success: Vec<Modes>,
+    pub faucets: Vec<FaucetScore>,
+    /// Steps of each specialist (or of the continued generalist) and of the whole arm.
+    pub steps_each: u64,
+    pub steps_total: u64,
+    pub finetune_steps: Option<u64>,
+    /// Fine-tuned success over every faucet (both modes).
+    pub finetuned_all: Option<Modes>,
+    /// Wall time of this arm alone (after the shared generalist).
+    pub wall_s: f64,
 }
 
-/// Mean and sample standard deviation.
-pub fn mean_std(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n.max(1.0);
-    let v = if x.len() > 1 { x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
-    (m, v.sqrt())
+/// `experiment.json`: every record and every interval of the tables.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExperimentResults {
+    pub resamples: usize,
+    pub generalists: Vec<GeneralistRecord>,
+    pub arms: Vec<ArmSummary>,
+    pub differences: Vec<Difference>,
+    pub records: Vec<ArmRecord>,
+}
+
+/// An arm's intervals over its seeds and selected faucets.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ArmSummary {
+    pub arm: String,
+    pub seeds: usize,
+    pub steps_total: u64,
+    pub generalist: Option<Interval>,
+    pub specialists_deterministic: Option<Interval>,
+    pub specialists_deterministic_iqm: Option<Interval>,
+    pub specialists_stochastic: Option<Interval>,
+    pub specialists_stochastic_iqm: Option<Interval>,
+    pub finetuned_deterministic: Option<Interval>,
+    pub finetuned_stochastic: Option<Interval>,
+    pub wall_s: f64,
+}
+
+/// A paired difference `a − b` over the (seed, faucet) cells both have.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Difference {
+    pub name: String,
+    pub a: String,
+    pub b: String,
+    /// "specialists" or "fine-tuned".
+    pub stage: String,
+    pub deterministic: Option<Interval>,
+    pub stochastic: Option<Interval>,
+    /// The paper's value (one seed, no interval), in success-rate units.
+    pub paper: Option<f64>,
 }
 
 /// Copies the regular files of `from` into a new `to`, folders (a phase's `tb/`) included.
@@ -49,8 +159,8 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Copies a finished phase of the shared run into an arm's run: into a temporary folder,
-/// renamed when complete, so a kill mid-copy leaves no half phase behind.
+/// Copies a finished phase of another run into a run: into a temporary folder, renamed when
+/// complete, so a kill mid-copy leaves no half phase behind.
 fn copy_phase(from: &Path, to: &Path) -> Result<()> {
     if to.join(DONE_FILE).exists() {
         return Ok(());
@@ -67,6 +177,48 @@ fn copy_phase(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Runs `f`, adding its wall time to the total kept in `dir/wall-seconds`; returns the total.
+fn timed<T>(dir: &Path, f: impl FnOnce() -> Result<T>) -> Result<(T, f64)> {
+    let file = dir.join("wall-seconds");
+    let before: f64 = std::fs::read_to_string(&file).ok().and_then(|s| s.trim().parse().ok()).unwrap_or(0.0);
+    let t0 = std::time::Instant::now();
+    let out = f();
+    let total = before + t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(dir)?;
+    write_atomic(&file, format!("{total:.1}\n").as_bytes())?;
+    Ok((out?, total))
+}
+
+fn seed_dir(dir: &Path, s: u64) -> PathBuf {
+    dir.join("seeds").join(format!("seed-{s}"))
+}
+
+fn record_path(results: &Path, arm: &str, s: u64) -> PathBuf {
+    results.join(arm).join(format!("seed-{s}.json"))
+}
+
+/// The config of one arm: the seed's config with the arm's grouping.
+fn arm_config(shared: &RunConfig, arm: Arm, control: bool, finetune: bool) -> RunConfig {
+    let mut c = shared.clone();
+    c.partition.k = arm.k();
+    match arm {
+        Arm::Partition { method, .. } => c.partition.method = method,
+        Arm::ShapeHist { .. } => {
+            c.partition.method = Method::BalancedGreedy;
+            c.partition.encoder = Encoder::ShapeHist;
+        }
+        Arm::Oracle { .. } => c.partition.groups = GroupsFrom::Families,
+        Arm::Continued { .. } => {}
+    }
+    if control {
+        c.finetune.dapg.lambda0 = 0.0;
+    }
+    if !finetune {
+        c.experiment.finetune = false;
+    }
+    c
+}
+
 pub fn run_experiment(
     dir: &Path,
     requested: Option<RunConfig>,
@@ -74,102 +226,622 @@ pub fn run_experiment(
     jobs: Option<usize>,
     executor: Option<ExecutorKind>,
 ) -> Result<String> {
-    let mut shared = Run::open(&dir.join("shared"), requested, progress.clone())?;
-    if let Some(j) = jobs {
-        shared.cfg.executor.jobs = j;
+    if dir.join("shared").join(super::CONFIG_FILE).exists() {
+        bail!(
+            "{}: an experiment made by an older gsl (one generalist shared by every seed); the protocol now trains one generalist per seed — start a new --run-dir",
+            dir.display()
+        );
     }
-    if let Some(e) = executor {
-        shared.cfg.executor.kind = e;
-    }
-    let base = shared.cfg.clone();
+    let overrides = |run: &mut Run| {
+        if let Some(j) = jobs {
+            run.cfg.executor.jobs = j;
+        }
+        if let Some(e) = executor {
+            run.cfg.executor.kind = e;
+        }
+    };
+    let mut first = Run::open(&seed_dir(dir, 0).join("shared"), requested, progress.clone())?;
+    overrides(&mut first);
+    let base = first.cfg.clone();
     let arms = base.arms()?;
+    let results = dir.join(RESULTS_DIR);
+    std::fs::create_dir_all(&results)?;
+    write_atomic(&results.join(super::CONFIG_FILE), base.to_toml().as_bytes())?;
+    let e = &base.experiment;
     progress.say(&format!(
-        "experiment: {} arms x {} seeds from one generalist",
+        "experiment: {} arms ({} for {} seeds, {} for the first), one generalist per seed",
         arms.len(),
-        base.experiment.seeds
+        e.arms.len(),
+        e.seeds,
+        e.one_seed_arms.len()
     ));
-    shared.generalist()?;
-    shared.eval()?;
-    let mut results = Vec::new();
-    for arm in &arms {
-        for s in 0..base.experiment.seeds as u64 {
-            let arm_dir = dir.join("arms").join(arm.to_string()).join(format!("seed-{s}"));
-            let mut cfg = base.clone();
-            cfg.partition.method = arm.method;
-            cfg.partition.k = arm.k;
-            cfg.seed = base.seed + s;
-            progress.say(&format!("experiment: {arm}, seed {s}"));
-            // The arm's run directory first (its config and marker), then the shared phases.
-            let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
-            std::fs::create_dir_all(arm_dir.join("phases"))?;
-            for ph in ["generalist", "eval"] {
-                copy_phase(&shared.phase_dir(ph), &arm_dir.join("phases").join(ph))?;
+    let max_seeds = arms.iter().map(|(_, n)| *n).max().unwrap_or(1) as u64;
+    let listed = |names: &[String], arm: Arm| names.iter().any(|n| n.parse::<Arm>().ok() == Some(arm));
+    // Seed by seed: a seed's generalist serves all its arms, and a finished seed's records are
+    // complete (what a session commits).
+    let mut shared_runs: Vec<Option<Run>> = (0..max_seeds).map(|_| None).collect();
+    shared_runs[0] = Some(first);
+    for s in 0..max_seeds {
+        for &(arm, _) in arms.iter().filter(|(_, n)| (*n as u64) > s) {
+            let finetune = e.finetune && (s as usize) < e.finetune_seeds && listed(&e.finetune_arms, arm);
+            let control = finetune && listed(&e.finetune_control, arm);
+            let todo: Vec<bool> = [false, true]
+                .into_iter()
+                .filter(|&c| !c || control)
+                .filter(|&c| !record_path(&results, &arm_name(arm, c), s).exists())
+                .collect();
+            if todo.is_empty() {
+                continue;
             }
-            let summary = run.execute_with(base.experiment.finetune)?;
-            results.push(ArmResult { arm: arm.to_string(), seed: base.seed + s, summary });
+            if shared_runs[s as usize].is_none() {
+                let mut cfg = base.clone();
+                cfg.seed = base.seed + s;
+                let mut run = Run::open(&seed_dir(dir, s).join("shared"), Some(cfg), progress.clone())?;
+                overrides(&mut run);
+                shared_runs[s as usize] = Some(run);
+            }
+            let shared = shared_runs[s as usize].as_ref().expect("opened above");
+            shared_phases(shared, s, &results, &progress)?;
+            for c in todo {
+                run_arm(dir, shared, arm, s, c, finetune, &results, &progress)?;
+            }
         }
     }
-    write_json(&dir.join("experiment.json"), &ExperimentResults { arms: results.clone() })?;
-    let md = markdown(&base, &results);
-    write_atomic(&dir.join("experiment.md"), md.as_bytes())?;
+    let (_, md) = write_tables(&results, dir)?;
     Ok(md)
 }
 
-/// "mean ± std" in %, or just the value when there is one seed (no spread to show).
-fn pm(x: &[f64]) -> String {
-    let (m, s) = mean_std(x);
-    if x.len() == 1 {
-        format!("{:.1}", 100.0 * m)
+/// The seed's generalist and evaluation, and their record.
+fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> Result<()> {
+    let path = record_path(results, GENERALIST_DIR, s);
+    if path.exists() && shared.is_done("eval") {
+        return Ok(());
+    }
+    progress.say(&format!("experiment: seed {s}: generalist and evaluation"));
+    let (table, wall_s) = timed(&shared.dir, || {
+        shared.generalist()?;
+        shared.eval()
+    })?;
+    let det = table.stats_deterministic.unwrap_or(table.stats);
+    let sto = table.stats_stochastic.unwrap_or(table.stats);
+    let rec = GeneralistRecord {
+        seed: s,
+        root_seed: shared.cfg.seed,
+        steps: trained_steps(&shared.phase_dir("generalist"))?,
+        deterministic: det,
+        stochastic: sto,
+        under_half_stochastic: table.rows.iter().filter(|r| Modes::of(r).stochastic < 0.5).count(),
+        selected: shared.select(&table).iter().map(|&v| shared.suite.variations[v].id.clone()).collect(),
+        wall_s,
+    };
+    std::fs::create_dir_all(path.parent().expect("has a parent"))?;
+    write_json(&path, &rec)
+}
+
+/// Steps a finished training phase ran (its metrics' last row).
+fn trained_steps(phase: &Path) -> Result<u64> {
+    let path = phase.join("metrics.csv");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(crate::training::metrics_rows(&text)
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().map(|r| r.steps))
+        .next_back()
+        .unwrap_or(0))
+}
+
+/// An arm's folder and record name: the arm, or for its phase-2 control the arm + suffix.
+fn arm_name(arm: Arm, control: bool) -> String {
+    format!("{arm}{}", if control { CONTROL_SUFFIX } else { "" })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_arm(
+    dir: &Path,
+    shared: &Run,
+    arm: Arm,
+    s: u64,
+    control: bool,
+    finetune: bool,
+    results: &Path,
+    progress: &Progress,
+) -> Result<()> {
+    let name = arm_name(arm, control);
+    let path = record_path(results, &name, s);
+    progress.say(&format!("experiment: {name}, seed {s}"));
+    let arms_dir = seed_dir(dir, s).join("arms");
+    let arm_dir = arms_dir.join(&name);
+    let cfg = arm_config(&shared.cfg, arm, control, finetune);
+    // The arm's run directory first (its config and marker), then the phases it starts from:
+    // the seed's generalist and evaluation, or for the control everything of its arm before
+    // phase 2.
+    let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
+    std::fs::create_dir_all(arm_dir.join("phases"))?;
+    if control {
+        let from = arms_dir.join(arm.to_string()).join("phases");
+        for e in std::fs::read_dir(&from).with_context(|| format!("cannot read {}", from.display()))? {
+            let e = e?;
+            let ph = e.file_name().to_string_lossy().to_string();
+            if e.file_type()?.is_dir()
+                && !["finetune", "final-eval"].contains(&ph.as_str())
+                && !ph.ends_with(".copying")
+            {
+                copy_phase(&e.path(), &arm_dir.join("phases").join(&ph))?;
+            }
+        }
     } else {
-        format!("{:.1} ± {:.1}", 100.0 * m, 100.0 * s)
+        for ph in ["generalist", "eval"] {
+            copy_phase(&shared.phase_dir(ph), &arm_dir.join("phases").join(ph))?;
+        }
+    }
+    let steps_each = run.cfg.specialist.steps;
+    let (_, wall_s) = timed(&arm_dir, || match arm {
+        Arm::Continued { scope, k } => {
+            run.execute_continued(scope == Scope::All, k as u64 * steps_each, finetune).map(|_| ())
+        }
+        _ => run.execute_with(finetune).map(|_| ()),
+    })?;
+    let rec = arm_record(&run, &name, arm, s, wall_s, finetune)?;
+    std::fs::create_dir_all(path.parent().expect("has a parent"))?;
+    write_json(&path, &rec)
+}
+
+/// The arm's record from its finished run directory.
+fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bool) -> Result<ArmRecord> {
+    let n = run.suite.len();
+    let eval: EvalTable =
+        read_checked(&run.phase_dir("eval").join(super::TABLE_FILE), |t: &EvalTable| t.check(Some(n)))?;
+    let finetuned: Option<EvalTable> = if finetune {
+        Some(read_checked(&run.phase_dir("final-eval").join(super::TABLE_FILE), |t: &EvalTable| {
+            t.check(Some(n))
+        })?)
+    } else {
+        None
+    };
+    let (specialists, grouping): (Vec<SpecialistRecord>, String) = match arm {
+        Arm::Continued { scope, k } => (
+            vec![read_json(&run.phase_dir(CONTINUED).join("result.json"))?],
+            format!(
+                "none: the generalist trains on for {k} x {} steps on {} variations",
+                run.cfg.specialist.steps,
+                if scope == Scope::All { "all" } else { "the selected" }
+            ),
+        ),
+        _ => {
+            let part: PartitionRecord = read_json(&run.phase_dir("partition").join(super::PARTITION_FILE))?;
+            let recs = (0..part.groups.len())
+                .map(|i| read_json(&run.phase_dir(&format!("specialist-{i}")).join("result.json")))
+                .collect::<Result<Vec<SpecialistRecord>>>()?;
+            let how = if part.method == "oracle" {
+                "the generator's families".to_string()
+            } else {
+                part.features.clone()
+            };
+            (recs, format!("{} on {how}", part.method))
+        }
+    };
+    let row = |t: &EvalTable, v: usize| t.rows.iter().find(|r| r.variation == v).map(Modes::of);
+    let mut faucets = Vec::new();
+    let mut specialist_success = Vec::new();
+    for (g, rec) in specialists.iter().enumerate() {
+        let rows: Vec<Modes> = rec.eval.iter().map(Modes::of).collect();
+        let m = rows.len().max(1) as f64;
+        specialist_success.push(Modes {
+            deterministic: rows.iter().map(|r| r.deterministic).sum::<f64>() / m,
+            stochastic: rows.iter().map(|r| r.stochastic).sum::<f64>() / m,
+        });
+        for r in &rec.eval {
+            let var = &run.suite.variations[r.variation];
+            faucets.push(FaucetScore {
+                id: var.id.clone(),
+                family: var.info.as_ref().map(|i| i.family.name().to_string()),
+                group: g,
+                generalist: row(&eval, r.variation).context("the evaluation lacks a selected variation")?,
+                specialist: Modes::of(r),
+                finetuned: finetuned.as_ref().and_then(|t| row(t, r.variation)),
+            });
+        }
+    }
+    faucets.sort_by(|a, b| a.id.cmp(&b.id));
+    let finetuned_all = finetuned.as_ref().map(|t| Modes {
+        deterministic: t.stats_deterministic.unwrap_or(t.stats).mean,
+        stochastic: t.stats_stochastic.unwrap_or(t.stats).mean,
+    });
+    let steps_each = match arm {
+        Arm::Continued { k, .. } => k as u64 * run.cfg.specialist.steps,
+        _ => run.cfg.specialist.steps,
+    };
+    Ok(ArmRecord {
+        arm: name.to_string(),
+        seed: s,
+        root_seed: run.cfg.seed,
+        grouping,
+        group_sizes: specialists.iter().map(|r| r.variations.len()).collect(),
+        specialist_success,
+        faucets,
+        steps_each,
+        steps_total: steps_each * specialists.len() as u64,
+        finetune_steps: finetune.then_some(run.cfg.finetune.steps),
+        finetuned_all,
+        wall_s,
+    })
+}
+
+/// Every record under a results folder: its config, the generalists and the arms.
+pub fn read_results(results: &Path) -> Result<(RunConfig, Vec<GeneralistRecord>, Vec<ArmRecord>)> {
+    let cfg_path = results.join(super::CONFIG_FILE);
+    let text = std::fs::read_to_string(&cfg_path).with_context(|| {
+        format!("{}: not an experiment's results folder (no {})", results.display(), super::CONFIG_FILE)
+    })?;
+    let cfg = RunConfig::parse_saved(&text).with_context(|| cfg_path.display().to_string())?;
+    let mut gens = Vec::new();
+    let mut arms = Vec::new();
+    let mut folders: Vec<PathBuf> = std::fs::read_dir(results)?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
+        .map(|e| e.path())
+        .collect();
+    folders.sort();
+    for f in folders {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&f)?
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| {
+                let n = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+                n.starts_with("seed-") && n.ends_with(".json")
+            })
+            .collect();
+        files.sort();
+        for p in files {
+            if f.file_name().is_some_and(|n| n == GENERALIST_DIR) {
+                gens.push(read_json::<GeneralistRecord>(&p)?);
+            } else {
+                arms.push(read_json::<ArmRecord>(&p)?);
+            }
+        }
+    }
+    gens.sort_by_key(|g| g.seed);
+    Ok((cfg, gens, arms))
+}
+
+/// Builds `experiment.json`, `experiment.md` and `experiment.png` in `out` from the records
+/// under `results`.
+pub fn write_tables(results: &Path, out: &Path) -> Result<(ExperimentResults, String)> {
+    let (cfg, gens, records) = read_results(results)?;
+    let res = summarise(&cfg, gens, records);
+    let md = markdown(&cfg, &res);
+    write_json(&out.join("experiment.json"), &res)?;
+    write_atomic(&out.join("experiment.md"), md.as_bytes())?;
+    crate::report::plots::experiment_plot(&out.join("experiment.png"), &res)?;
+    Ok((res, md))
+}
+
+/// The cells of one arm: (seed, faucet) scores at one stage and mode.
+fn cells(records: &[&ArmRecord], stage: Stage, deterministic: bool) -> Vec<Cell> {
+    records
+        .iter()
+        .flat_map(|r| {
+            r.faucets.iter().filter_map(move |f| {
+                let m = match stage {
+                    Stage::Generalist => Some(f.generalist),
+                    Stage::Specialists => Some(f.specialist),
+                    Stage::Finetuned => f.finetuned,
+                }?;
+                Some(Cell { faucet: f.id.clone(), seed: r.seed, value: m.get(deterministic) })
+            })
+        })
+        .collect()
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stage {
+    Generalist,
+    Specialists,
+    Finetuned,
+}
+
+/// The interval seed of a named estimate: every table cell has its own resampling stream,
+/// and rebuilding the tables gives the same numbers.
+fn interval_seed(name: &str) -> u64 {
+    super::config::stream_seed(0x5EED, name)
+}
+
+fn interval(c: &[Cell], stat: Statistic, name: &str) -> Option<Interval> {
+    (!c.is_empty()).then(|| bootstrap(c, stat, RESAMPLES, interval_seed(name)))
+}
+
+/// The arms in the order the config lists them, then any others found.
+fn arm_names(cfg: &RunConfig, records: &[ArmRecord]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    let e = &cfg.experiment;
+    for a in e.arms.iter().chain(&e.one_seed_arms) {
+        names.push(a.clone());
+        if e.finetune_control.contains(a) {
+            names.push(format!("{a}{CONTROL_SUFFIX}"));
+        }
+    }
+    for r in records {
+        if !names.contains(&r.arm) {
+            names.push(r.arm.clone());
+        }
+    }
+    names.retain(|n| records.iter().any(|r| &r.arm == n));
+    names
+}
+
+pub fn summarise(
+    cfg: &RunConfig,
+    generalists: Vec<GeneralistRecord>,
+    mut records: Vec<ArmRecord>,
+) -> ExperimentResults {
+    let order = arm_names(cfg, &records);
+    records.sort_by_key(|r| (order.iter().position(|n| *n == r.arm), r.seed));
+    let of = |name: &str| records.iter().filter(|r| r.arm == name).collect::<Vec<_>>();
+    let mut arms = Vec::new();
+    for name in arm_names(cfg, &records) {
+        let rs = of(&name);
+        let iv = |stage, det, stat| {
+            interval(&cells(&rs, stage, det), stat, &format!("{name}/{stage:?}/{det}/{stat:?}"))
+        };
+        arms.push(ArmSummary {
+            arm: name.clone(),
+            seeds: rs.len(),
+            steps_total: rs.first().map_or(0, |r| r.steps_total),
+            generalist: iv(Stage::Generalist, true, Statistic::Mean),
+            specialists_deterministic: iv(Stage::Specialists, true, Statistic::Mean),
+            specialists_deterministic_iqm: iv(Stage::Specialists, true, Statistic::Iqm),
+            specialists_stochastic: iv(Stage::Specialists, false, Statistic::Mean),
+            specialists_stochastic_iqm: iv(Stage::Specialists, false, Statistic::Iqm),
+            finetuned_deterministic: iv(Stage::Finetuned, true, Statistic::Mean),
+            finetuned_stochastic: iv(Stage::Finetuned, false, Statistic::Mean),
+            wall_s: rs.iter().map(|r| r.wall_s).sum(),
+        });
+    }
+    // The comparisons the issue asks for, at the config's k; the paper's Table 2 beside them.
+    let k = cfg.partition.k;
+    let (pcd, rnd, rnd2) =
+        (format!("balanced-greedy-{k}"), format!("random-{k}"), format!("random-{}", 2 * k));
+    let paper = |v: f64| (k == 4).then_some(v);
+    let gsl_arms: Vec<&ArmSummary> = arms
+        .iter()
+        .filter(|a| {
+            a.arm.parse::<Arm>().is_ok_and(|arm| !matches!(arm, Arm::Continued { .. }) && arm.k() == k)
+        })
+        .collect();
+    let best = gsl_arms
+        .iter()
+        .filter_map(|a| a.specialists_deterministic.map(|i| (a.arm.clone(), i.estimate)))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(n, _)| n);
+    let mut pairs: Vec<(String, String, String, Stage, Option<f64>)> = vec![
+        (format!("PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Specialists, paper(0.827 - 0.756)),
+        (
+            format!("PCD-{k} − random-{}", 2 * k),
+            pcd.clone(),
+            rnd2.clone(),
+            Stage::Specialists,
+            paper(0.827 - 0.834),
+        ),
+        ("balanced − vanilla k-means".into(), pcd.clone(), format!("kmeans-{k}"), Stage::Specialists, None),
+        (
+            "balanced-optimal − balanced-greedy".into(),
+            format!("balanced-optimal-{k}"),
+            pcd.clone(),
+            Stage::Specialists,
+            None,
+        ),
+        (format!("oracle-{k} − random-{k}"), format!("oracle-{k}"), rnd.clone(), Stage::Specialists, None),
+        (
+            format!("PCD-{k} − shape-hist-{k}"),
+            pcd.clone(),
+            format!("shape-hist-{k}"),
+            Stage::Specialists,
+            None,
+        ),
+    ];
+    if let Some(b) = &best {
+        for c in [format!("continued-selected-{k}"), format!("continued-all-{k}")] {
+            pairs.push((format!("best GSL arm ({b}) − {c}"), b.clone(), c, Stage::Specialists, None));
+        }
+    }
+    pairs.extend([
+        (format!("fine-tuned: PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Finetuned, None),
+        (format!("fine-tuned: PCD-{k} − random-{}", 2 * k), pcd.clone(), rnd2, Stage::Finetuned, None),
+        (
+            format!("fine-tuned: PCD-{k} − continued-selected-{k}"),
+            pcd.clone(),
+            format!("continued-selected-{k}"),
+            Stage::Finetuned,
+            None,
+        ),
+    ]);
+    for a in &cfg.experiment.finetune_control {
+        pairs.push((
+            format!("fine-tuned {a}: DAPG − the same steps without demos (λ0 = 0)"),
+            a.clone(),
+            format!("{a}{CONTROL_SUFFIX}"),
+            Stage::Finetuned,
+            None,
+        ));
+    }
+    let mut differences = Vec::new();
+    for (name, a, b, stage, paper) in pairs {
+        let (ra, rb) = (of(&a), of(&b));
+        if ra.is_empty() || rb.is_empty() {
+            continue;
+        }
+        let iv = |det: bool| {
+            interval(
+                &paired(&cells(&ra, stage, det), &cells(&rb, stage, det)),
+                Statistic::Mean,
+                &format!("{name}/{det}"),
+            )
+        };
+        let (d, st) = (iv(true), iv(false));
+        if d.is_none() && st.is_none() {
+            continue;
+        }
+        let stage = if stage == Stage::Finetuned { "fine-tuned" } else { "specialists" }.to_string();
+        differences.push(Difference { name, a, b, stage, deterministic: d, stochastic: st, paper });
+    }
+    ExperimentResults { resamples: RESAMPLES, generalists, arms, differences, records }
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1}", 100.0 * x)
+}
+
+/// "41.2 [35.0, 47.9]" in %.
+fn ci(i: &Option<Interval>) -> String {
+    match i {
+        Some(i) if i.low.is_finite() => format!("{} [{}, {}]", pct(i.estimate), pct(i.low), pct(i.high)),
+        Some(i) => pct(i.estimate),
+        None => "-".into(),
     }
 }
 
-pub fn markdown(base: &RunConfig, results: &[ArmResult]) -> String {
-    let mut s = String::from("# GSL-PCD experiment: task partitions compared\n\n");
-    if let Some(first) = results.first() {
-        let g = &first.summary.generalist;
-        let _ = writeln!(
-            s,
-            "One generalist ({} steps) on {} variations: mean success {:.1}%, median {:.1}%; {} variations below the median are split among the specialists ({} steps each). Success rates in %, mean ± std over {} seeds; each evaluation runs {} deterministic episodes per variation.\n",
-            base.generalist.steps,
-            g.count,
-            100.0 * g.mean,
-            100.0 * g.median,
-            first.summary.selected,
-            base.specialist.steps,
-            base.experiment.seeds,
-            base.eval.episodes
-        );
+/// Signed, in percentage points.
+fn ci_pp(i: &Option<Interval>) -> String {
+    match i {
+        Some(i) => format!("{:+.1} [{:+.1}, {:+.1}]", 100.0 * i.estimate, 100.0 * i.low, 100.0 * i.high),
+        None => "-".into(),
     }
-    s.push_str("## Mean success on the selected variations (the paper's Table 2)\n\n| arm | specialists | generalist | specialists | fine-tuned |\n|---|---|---|---|---|\n");
-    let mut arms: Vec<&str> = results.iter().map(|r| r.arm.as_str()).collect();
-    arms.dedup();
-    for arm in &arms {
-        let rs: Vec<&ArmResult> = results.iter().filter(|r| r.arm == *arm).collect();
-        let col = |f: &dyn Fn(&RunSummary) -> Option<f64>| -> String {
-            let v: Vec<f64> = rs.iter().filter_map(|r| f(&r.summary)).collect();
-            if v.is_empty() {
-                "-".into()
-            } else {
-                pm(&v)
-            }
+}
+
+pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
+    let mut s = String::from("# GSL-PCD experiment: task partitions compared, with controls\n\n");
+    let e = &cfg.experiment;
+    let _ = writeln!(
+        s,
+        "Task: {} agent, {} observation, {} faucets (suite seed {}). Per seed: one generalist ([generalist] steps {}, plateau window {}), evaluated on {} episodes per faucet in both modes; the faucets strictly below its median success (mean action) are selected and every arm of that seed works on the same selection. Specialists get {} steps each; the continued generalist gets k × that. Phase 2: {} demos per faucet, then {} steps of PPO+DAPG (λ0 = {}) for {} on the first {} seed(s); its control ({}) repeats it with λ0 = 0. Seeds: {} for {}; 1 for {}.\n",
+        cfg.task.agent.name(),
+        cfg.task.obs.name(),
+        cfg.suite.size,
+        cfg.suite.seed,
+        cfg.generalist.steps,
+        cfg.generalist.plateau_window,
+        cfg.eval.episodes,
+        cfg.specialist.steps,
+        cfg.demos.per_variation,
+        cfg.finetune.steps,
+        cfg.finetune.dapg.lambda0,
+        if e.finetune { e.finetune_arms.join(", ") } else { "no arm".into() },
+        e.finetune_seeds.min(e.seeds),
+        if e.finetune_control.is_empty() { "none".to_string() } else { e.finetune_control.join(", ") },
+        e.seeds,
+        e.arms.join(", "),
+        if e.one_seed_arms.is_empty() { "none".to_string() } else { e.one_seed_arms.join(", ") },
+    );
+    let _ = writeln!(
+        s,
+        "Intervals: 95% percentile bootstrap, {} resamples, stratified by faucet — faucets drawn with replacement, then that faucet's seeds (runs) with replacement; a cell is one seed's success rate on one faucet, never an episode. IQM: the mean of the middle 50% of the cells. All success rates in %.\n",
+        res.resamples
+    );
+    let _ = writeln!(
+        s,
+        "Oracle groups: the selected faucets' generator families, {}.\n",
+        gsl_partition::classes::REGROUP_RULE
+    );
+    s.push_str("## The generalists (Table 1, both modes)\n\n| seed | steps | mean action: mean / median / min / max | sampled: mean / median / min / max | faucets under 50% (sampled) | selected | wall time |\n|---|---|---|---|---|---|---|\n");
+    for g in &res.generalists {
+        let t = |x: &SuccessStats| {
+            format!("{} / {} / {} / {}", pct(x.mean), pct(x.median), pct(x.min), pct(x.max))
         };
         let _ = writeln!(
             s,
-            "| {arm} | {} | {} | {} | {} |",
-            rs[0].summary.group_sizes.len(),
-            col(&|r| Some(r.selected_generalist)),
-            col(&|r| Some(r.selected_specialists)),
-            col(&|r| r.selected_final)
+            "| {} | {} | {} | {} | {} of {} | {} | {:.0} s |",
+            g.seed,
+            g.steps,
+            t(&g.deterministic),
+            t(&g.stochastic),
+            g.under_half_stochastic,
+            g.deterministic.count,
+            g.selected.len(),
+            g.wall_s
         );
     }
-    s.push_str("\n## Groups and their specialists (the paper's Table 3)\n\n| arm | seed | group sizes | success per specialist |\n|---|---|---|---|\n");
-    for r in results {
-        let sizes: Vec<String> = r.summary.group_sizes.iter().map(|x| x.to_string()).collect();
-        let succ: Vec<String> =
-            r.summary.specialist_success.iter().map(|x| format!("{:.1}", 100.0 * x)).collect();
-        let _ = writeln!(s, "| {} | {} | {} | {} |", r.arm, r.seed, sizes.join(", "), succ.join(", "));
+    s.push_str("\n## Success on the selected faucets (the paper's Table 2, with intervals)\n\n| arm | seeds | steps (arm total) | generalist | specialists, mean action | IQM | specialists, sampled | IQM | fine-tuned, mean action | fine-tuned, sampled | wall time |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for a in &res.arms {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} s |",
+            a.arm,
+            a.seeds,
+            a.steps_total,
+            ci(&a.generalist),
+            ci(&a.specialists_deterministic),
+            ci(&a.specialists_deterministic_iqm),
+            ci(&a.specialists_stochastic),
+            ci(&a.specialists_stochastic_iqm),
+            ci(&a.finetuned_deterministic),
+            ci(&a.finetuned_stochastic),
+            a.wall_s
+        );
+    }
+    s.push_str("\n## Paired differences (same seed, same faucet), percentage points\n\n| comparison | cells | mean action | sampled | the paper (1 seed, mean action) |\n|---|---|---|---|---|\n");
+    for d in &res.differences {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} |",
+            d.name,
+            d.deterministic.or(d.stochastic).map_or(0, |i| i.cells),
+            ci_pp(&d.deterministic),
+            ci_pp(&d.stochastic),
+            d.paper.map_or("-".into(), |p| format!("{:+.1}", 100.0 * p))
+        );
+    }
+    s.push_str("\n\"Best GSL arm\" is picked after the fact (largest mean-action mean), so its difference is optimistic.\n");
+    s.push_str("\n## Groups and their specialists (the paper's Table 3)\n\n| arm | seed | grouping | group sizes | success per specialist, mean action | sampled |\n|---|---|---|---|---|---|\n");
+    for r in &res.records {
+        let join = |f: &dyn Fn(&Modes) -> f64| {
+            r.specialist_success.iter().map(|m| pct(f(m))).collect::<Vec<_>>().join(", ")
+        };
+        let sizes: Vec<String> = r.group_sizes.iter().map(|x| x.to_string()).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.arm,
+            r.seed,
+            r.grouping,
+            sizes.join(", "),
+            join(&|m| m.deterministic),
+            join(&|m| m.stochastic)
+        );
+    }
+    // Per faucet: the mean over the seeds that selected it, for the arms of every seed.
+    let headline: Vec<&String> = e.arms.iter().filter(|a| res.records.iter().any(|r| &r.arm == *a)).collect();
+    let mut ids: Vec<(String, Option<String>)> =
+        res.records.iter().flat_map(|r| r.faucets.iter().map(|f| (f.id.clone(), f.family.clone()))).collect();
+    ids.sort();
+    ids.dedup();
+    let _ = write!(s, "\n## Per faucet (mean action; mean over the seeds that selected it)\n\n| faucet | family | selected in seeds | generalist |");
+    for a in &headline {
+        let _ = write!(s, " {a} |");
+    }
+    s.push_str("\n|---|---|---|---|");
+    s.push_str(&"---|".repeat(headline.len()));
+    s.push('\n');
+    for (id, family) in &ids {
+        let mean_of = |arm: &str, f: &dyn Fn(&FaucetScore) -> f64| -> Option<f64> {
+            let v: Vec<f64> = res
+                .records
+                .iter()
+                .filter(|r| r.arm == arm)
+                .flat_map(|r| r.faucets.iter().filter(|x| &x.id == id).map(f))
+                .collect();
+            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+        };
+        let seeds = res.generalists.iter().filter(|g| g.selected.contains(id)).count();
+        let gen = headline.first().and_then(|a| mean_of(a, &|x| x.generalist.deterministic));
+        let _ = write!(
+            s,
+            "| {id} | {} | {seeds} | {} |",
+            family.as_deref().unwrap_or("-"),
+            gen.map_or("-".into(), pct)
+        );
+        for a in &headline {
+            let _ = write!(s, " {} |", mean_of(a, &|x| x.specialist.deterministic).map_or("-".into(), pct));
+        }
+        s.push('\n');
     }
     s
 }

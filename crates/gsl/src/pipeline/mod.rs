@@ -17,13 +17,14 @@ pub mod experiment;
 pub mod lock;
 pub mod progress;
 pub mod slurm;
+pub mod stats;
 
 use crate::feature_file::{ids_csv_bytes, ids_sidecar, npy_bytes};
 use crate::features::{compute as compute_features, object_surface, Geometry};
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
 use anyhow::{bail, Context, Result};
-use config::{stream_seed, RunConfig, Selection};
+use config::{stream_seed, GroupsFrom, RunConfig, Selection};
 use gsl_env::faucet::{FaucetSuite, TurnFaucet};
 use gsl_env::VecEnv;
 use gsl_partition::{PartitionConfig, Points};
@@ -66,6 +67,8 @@ pub const DONE_FILE: &str = "DONE";
 pub const TABLE_FILE: &str = "table.json";
 pub const PARTITION_FILE: &str = "partition.json";
 pub const DEMOS_FILE: &str = "demos.safetensors";
+/// The continued generalist's phase (an experiment's control arm).
+pub const CONTINUED: &str = "continued";
 
 /// An open run directory with its resolved config and the suite it runs on.
 pub struct Run {
@@ -575,6 +578,9 @@ impl Run {
             p.k
         ));
         let ids: Vec<String> = selected.iter().map(|&v| self.suite.variations[v].id.clone()).collect();
+        if p.groups == GroupsFrom::Families {
+            return self.family_partition(table, selected, ids);
+        }
         let (feats, source) = if p.features.as_os_str().is_empty() {
             (self.encode(&selected)?, format!("{:?}", p.encoder).to_lowercase())
         } else {
@@ -623,6 +629,49 @@ impl Run {
         };
         write_json(&dir.join(PARTITION_FILE), &record)?;
         self.mark_done(name)?;
+        Ok(record)
+    }
+
+    /// The oracle: the selected variations' generator families, merged or split to k groups.
+    fn family_partition(
+        &self,
+        table: &EvalTable,
+        selected: Vec<usize>,
+        ids: Vec<String>,
+    ) -> Result<PartitionRecord> {
+        let k = self.cfg.partition.k;
+        let classes: Vec<usize> = selected
+            .iter()
+            .map(|&v| {
+                let var = &self.suite.variations[v];
+                var.info.as_ref().map(|i| i.family as usize).with_context(|| {
+                    format!(
+                        "[partition] groups = \"families\" needs the generator's family labels: {} has none (objects loaded from a folder carry no family)",
+                        var.id
+                    )
+                })
+            })
+            .collect::<Result<_>>()?;
+        let labels = gsl_partition::classes::regroup(&classes, k).context("partition")?;
+        let groups = (0..k)
+            .map(|g| selected.iter().zip(&labels).filter(|(_, &l)| l == g).map(|(&v, _)| v).collect())
+            .collect();
+        let record = PartitionRecord {
+            features: format!("families ({})", gsl_partition::classes::REGROUP_RULE),
+            median: table.stats.median,
+            selected_ids: ids,
+            selected,
+            method: "oracle".into(),
+            k,
+            labels,
+            groups,
+            cost: 0.0,
+            reduced: Vec::new(),
+            explained_variance_ratio: None,
+        };
+        std::fs::create_dir_all(self.phase_dir("partition"))?;
+        write_json(&self.phase_dir("partition").join(PARTITION_FILE), &record)?;
+        self.mark_done("partition")?;
         Ok(record)
     }
 
@@ -685,43 +734,117 @@ impl Run {
     }
 
     fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {
-        let name = format!("specialist-{index}");
-        let result_path = self.phase_dir(&name).join("result.json");
-        if self.is_done(&name) {
+        let steps = self.cfg.specialist.steps;
+        self.train_and_evaluate(&format!("specialist-{index}"), index, group.clone(), group, steps, gen)
+    }
+
+    /// The control for specialists being more samples: no partition, the generalist trains on
+    /// (fresh Adam, as a specialist) for `steps` on `train_on` — the selected variations or all
+    /// of them — in `phases/continued/`, then is evaluated on the selected ones.
+    pub fn continued(
+        &self,
+        train_on: Vec<usize>,
+        selected: Vec<usize>,
+        steps: u64,
+    ) -> Result<SpecialistRecord> {
+        let gen = self.load_agent("generalist")?;
+        self.train_and_evaluate(CONTINUED, 0, train_on, selected, steps, &gen)
+    }
+
+    /// Trains phase `name` from `gen` on `train_on`, evaluates it on `eval_on` (both modes)
+    /// and writes its `result.json`.
+    fn train_and_evaluate(
+        &self,
+        name: &str,
+        index: usize,
+        train_on: Vec<usize>,
+        eval_on: Vec<usize>,
+        steps: u64,
+        gen: &Agent,
+    ) -> Result<SpecialistRecord> {
+        let result_path = self.phase_dir(name).join("result.json");
+        if self.is_done(name) {
             return read_json(&result_path);
         }
-        // DONE only after the evaluation: a specialist killed while evaluating resumes from
-        // its finished checkpoint (the loop has nothing left to do) and evaluates again.
-        let steps = self.cfg.specialist.steps;
-        self.train_phase(&name, group.clone(), steps, Some(gen), None, None, false)?;
-        let agent = self.load_agent(&name)?;
+        // DONE only after the evaluation: a phase killed while evaluating resumes from its
+        // finished checkpoint (the loop has nothing left to do) and evaluates again.
+        self.train_phase(name, train_on, steps, Some(gen), None, None, false)?;
+        let agent = self.load_agent(name)?;
         let eval = evaluate(
             &agent,
             self.suite.clone(),
             &self.cfg.task,
-            &group,
+            &eval_on,
             self.cfg.eval.episodes,
             self.eval_seed(),
             self.cfg.eval.mode,
         )?;
         let mean_success = eval.iter().map(|r| r.success_rate).sum::<f64>() / eval.len().max(1) as f64;
-        let record = SpecialistRecord { index, variations: group, steps, eval, mean_success };
+        let record = SpecialistRecord { index, variations: eval_on, steps, eval, mean_success };
         write_json(&result_path, &record)?;
-        self.mark_done(&name)?;
+        self.mark_done(name)?;
         Ok(record)
     }
 
-    pub fn demos(&self, part: &PartitionRecord) -> Result<DemoSet> {
-        let name = "demos";
-        let dir = self.phase_dir(name);
-        if self.is_done(name) {
-            return Ok(DemoSet::load(&dir.join(DEMOS_FILE))?);
+    /// The continued-generalist run: generalist, evaluation, the selection, the continued
+    /// training for `steps` on the selected variations (`all` false) or on all, then (with
+    /// `finetune`) phase 2 with demos from the continued policy where it trained.
+    pub fn execute_continued(&self, all: bool, steps: u64, finetune: bool) -> Result<RunSummary> {
+        self.generalist()?;
+        let table = self.eval()?;
+        let selected = self.select(&table);
+        if selected.is_empty() {
+            bail!(
+                "no variation is below the generalist's median success ({:.1}%): nothing to select",
+                100.0 * table.stats.median
+            );
         }
+        let train_on = if all { self.all_variations() } else { selected.clone() };
+        let rec = self.continued(train_on.clone(), selected.clone(), steps)?;
+        let mut summary = RunSummary {
+            generalist: table.stats,
+            selected: selected.len(),
+            group_sizes: vec![selected.len()],
+            selected_generalist: table.mean_over(&selected),
+            selected_specialists: rec.mean_success,
+            specialist_success: vec![rec.mean_success],
+            selected_final: None,
+            final_all: None,
+            demo_episodes: None,
+        };
+        if finetune {
+            let mut sources: Vec<String> = vec!["generalist".into(); self.suite.len()];
+            for &v in &train_on {
+                sources[v] = CONTINUED.into();
+            }
+            let demos = self.demos_from(sources)?;
+            self.finetune(&demos)?;
+            let fin = self.final_eval()?;
+            summary.selected_final = Some(fin.mean_over(&selected));
+            summary.final_all = Some(fin.stats);
+            summary.demo_episodes = Some(demos.num_episodes());
+        }
+        write_json(&self.dir.join("summary.json"), &summary)?;
+        Ok(summary)
+    }
+
+    /// Demos of every variation from its specialist, or from the generalist where none.
+    pub fn demos(&self, part: &PartitionRecord) -> Result<DemoSet> {
         let mut sources: Vec<String> = vec!["generalist".into(); self.suite.len()];
         for (i, g) in part.groups.iter().enumerate() {
             for &v in g {
                 sources[v] = format!("specialist-{i}");
             }
+        }
+        self.demos_from(sources)
+    }
+
+    /// Demos of variation v from the policy of phase `sources[v]`.
+    fn demos_from(&self, sources: Vec<String>) -> Result<DemoSet> {
+        let name = "demos";
+        let dir = self.phase_dir(name);
+        if self.is_done(name) {
+            return Ok(DemoSet::load(&dir.join(DEMOS_FILE))?);
         }
         let mut agents = std::collections::BTreeMap::new();
         for s in &sources {

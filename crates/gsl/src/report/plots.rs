@@ -245,6 +245,9 @@ fn success_per_variation(path: &Path, view: &RunView) -> Result<bool> {
 
 fn feature_plane(path: &Path, view: &RunView) -> Result<bool> {
     let Some(p) = &view.partition else { return Ok(false) };
+    if p.reduced.is_empty() {
+        return Ok(false); // groups from families: no feature plane
+    }
     let xy: Vec<(f64, f64)> = p
         .reduced
         .iter()
@@ -349,4 +352,69 @@ fn gallery(path: &Path, view: &RunView) -> Result<bool> {
     }
     root.present().map_err(pe)?;
     Ok(true)
+}
+
+/// `gsl experiment`'s picture: each arm's specialist success on the selected faucets with its
+/// 95% interval, mean action and sampled actions side by side.
+pub fn experiment_plot(path: &Path, res: &crate::pipeline::experiment::ExperimentResults) -> Result<()> {
+    register_font();
+    let tmp = path.with_extension("tmp.png");
+    let arms = &res.arms;
+    let n = arms.len().max(1);
+    {
+        let root = BitMapBackend::new(&tmp, (160 + 90 * n as u32, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Specialists' success on the selected faucets (95% intervals)", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(110)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.0)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_labels(n)
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() > 1e-6 || i < 0.0 {
+                    return String::new();
+                }
+                arms.get(i as usize).map_or(String::new(), |a| a.arm.clone())
+            })
+            .x_label_style(("sans-serif", 12).into_font().transform(FontTransform::Rotate90))
+            .y_desc("success rate")
+            .disable_x_mesh()
+            .draw()
+            .map_err(pe)?;
+        for (det, dx, color, label) in
+            [(true, -0.12, BLUE, "mean action"), (false, 0.12, RED, "sampled actions")]
+        {
+            let pts: Vec<(f64, crate::pipeline::stats::Interval)> = arms
+                .iter()
+                .enumerate()
+                .filter_map(|(i, a)| {
+                    let iv = if det { a.specialists_deterministic } else { a.specialists_stochastic };
+                    iv.map(|iv| (i as f64 + dx, iv))
+                })
+                .collect();
+            chart
+                .draw_series(pts.iter().filter(|(_, iv)| iv.low.is_finite()).flat_map(|&(x, iv)| {
+                    let w = 0.05;
+                    [
+                        PathElement::new(vec![(x, iv.low), (x, iv.high)], color.stroke_width(2)),
+                        PathElement::new(vec![(x - w, iv.low), (x + w, iv.low)], color.stroke_width(2)),
+                        PathElement::new(vec![(x - w, iv.high), (x + w, iv.high)], color.stroke_width(2)),
+                    ]
+                }))
+                .map_err(pe)?;
+            chart
+                .draw_series(pts.iter().map(|&(x, iv)| Circle::new((x, iv.estimate), 4, color.filled())))
+                .map_err(pe)?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+        }
+        legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperRight)?;
+    }
+    gsl_io::persist(&tmp, path)?;
+    Ok(())
 }
