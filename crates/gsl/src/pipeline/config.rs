@@ -26,6 +26,10 @@ pub enum Selection {
     /// Success rate strictly below the median of the generalist's table (the paper: 29 of 60).
     #[default]
     BelowMedian,
+    /// The ⌊n/2⌋ variations of lowest success: below the median with ties at it broken by the
+    /// other evaluation mode's success, then by suite order. For a weak generalist, where many
+    /// variations tie at 0% and "strictly below the median" selects few or none.
+    LowerHalf,
     /// Every variation.
     All,
 }
@@ -512,6 +516,7 @@ impl RunConfig {
         let (most, rule) = match self.partition.selection {
             Selection::All => (n, "selection = \"all\" takes all of them"),
             Selection::BelowMedian => (n / 2, "at most half of them can be below the median"),
+            Selection::LowerHalf => (n / 2, "the lower half is half of them"),
         };
         if most < self.partition.k {
             let from = if self.suite.objects.as_os_str().is_empty() {
@@ -575,7 +580,7 @@ impl RunConfig {
             let n = self.suite.size;
             let most = match self.partition.selection {
                 Selection::All => n,
-                Selection::BelowMedian => n / 2,
+                Selection::BelowMedian | Selection::LowerHalf => n / 2,
             };
             if most < self.partition.k {
                 bail!(
@@ -584,6 +589,7 @@ impl RunConfig {
                     match self.partition.selection {
                         Selection::All => "\"all\"",
                         Selection::BelowMedian => "\"below-median\"",
+                        Selection::LowerHalf => "\"lower-half\"",
                     }
                 );
             }

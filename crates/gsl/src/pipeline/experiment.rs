@@ -7,7 +7,7 @@
 //! are built from those files alone, so an experiment spread over several sessions can be
 //! assembled from committed copies (`gsl experiment --tables-from DIR`).
 
-use super::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope};
+use super::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope, Selection};
 use super::progress::Progress;
 use super::stats::{bootstrap, paired, Cell, Interval, Statistic, RESAMPLES};
 use super::{
@@ -257,34 +257,39 @@ pub fn run_experiment(
     ));
     let max_seeds = arms.iter().map(|(_, n)| *n).max().unwrap_or(1) as u64;
     let listed = |names: &[String], arm: Arm| names.iter().any(|n| n.parse::<Arm>().ok() == Some(arm));
-    // Seed by seed: a seed's generalist serves all its arms, and a finished seed's records are
-    // complete (what a session commits).
+    // The arms of every seed, seed by seed, first (the headline comparison complete before the
+    // rest), then the first seed's own arms.
+    let mut order: Vec<(u64, Arm)> = Vec::new();
+    for s in 0..max_seeds {
+        order.extend(arms.iter().filter(|(_, n)| *n > 1 || max_seeds == 1).map(|(a, _)| (s, *a)));
+    }
+    if max_seeds > 1 {
+        order.extend(arms.iter().filter(|(_, n)| *n == 1).map(|(a, _)| (0, *a)));
+    }
     let mut shared_runs: Vec<Option<Run>> = (0..max_seeds).map(|_| None).collect();
     shared_runs[0] = Some(first);
-    for s in 0..max_seeds {
-        for &(arm, _) in arms.iter().filter(|(_, n)| (*n as u64) > s) {
-            let finetune = e.finetune && (s as usize) < e.finetune_seeds && listed(&e.finetune_arms, arm);
-            let control = finetune && listed(&e.finetune_control, arm);
-            let todo: Vec<bool> = [false, true]
-                .into_iter()
-                .filter(|&c| !c || control)
-                .filter(|&c| !record_path(&results, &arm_name(arm, c), s).exists())
-                .collect();
-            if todo.is_empty() {
-                continue;
-            }
-            if shared_runs[s as usize].is_none() {
-                let mut cfg = base.clone();
-                cfg.seed = base.seed + s;
-                let mut run = Run::open(&seed_dir(dir, s).join("shared"), Some(cfg), progress.clone())?;
-                overrides(&mut run);
-                shared_runs[s as usize] = Some(run);
-            }
-            let shared = shared_runs[s as usize].as_ref().expect("opened above");
-            shared_phases(shared, s, &results, &progress)?;
-            for c in todo {
-                run_arm(dir, shared, arm, s, c, finetune, &results, &progress)?;
-            }
+    for (s, arm) in order {
+        let finetune = e.finetune && (s as usize) < e.finetune_seeds && listed(&e.finetune_arms, arm);
+        let control = finetune && listed(&e.finetune_control, arm);
+        let todo: Vec<bool> = [false, true]
+            .into_iter()
+            .filter(|&c| !c || control)
+            .filter(|&c| !record_path(&results, &arm_name(arm, c), s).exists())
+            .collect();
+        if todo.is_empty() {
+            continue;
+        }
+        if shared_runs[s as usize].is_none() {
+            let mut cfg = base.clone();
+            cfg.seed = base.seed + s;
+            let mut run = Run::open(&seed_dir(dir, s).join("shared"), Some(cfg), progress.clone())?;
+            overrides(&mut run);
+            shared_runs[s as usize] = Some(run);
+        }
+        let shared = shared_runs[s as usize].as_ref().expect("opened above");
+        shared_phases(shared, s, &results, &progress)?;
+        for c in todo {
+            run_arm(dir, shared, arm, s, c, finetune, &results, &progress)?;
         }
     }
     let (_, md) = write_tables(&results, dir)?;
@@ -712,7 +717,7 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
     let e = &cfg.experiment;
     let _ = writeln!(
         s,
-        "Task: {} agent, {} observation, {} faucets (suite seed {}). Per seed: one generalist ([generalist] steps {}, plateau window {}), evaluated on {} episodes per faucet in both modes; the faucets strictly below its median success (mean action) are selected and every arm of that seed works on the same selection. Specialists get {} steps each; the continued generalist gets k × that. Phase 2: {} demos per faucet, then {} steps of PPO+DAPG (λ0 = {}) for {} on the first {} seed(s); its control ({}) repeats it with λ0 = 0. Seeds: {} for {}; 1 for {}.\n",
+        "Task: {} agent, {} observation, {} faucets (suite seed {}). Per seed: one generalist ([generalist] steps {}, plateau window {}), evaluated on {} episodes per faucet in both modes; the faucets {} ({} success) are selected and every arm of that seed works on the same selection. Specialists get {} steps each; the continued generalist gets k × that. Phase 2: {} demos per faucet, then {} steps of PPO+DAPG (λ0 = {}) for {} on the first {} seed(s); its control ({}) repeats it with λ0 = 0. Seeds: {} for {}; 1 for {}.\n",
         cfg.task.agent.name(),
         cfg.task.obs.name(),
         cfg.suite.size,
@@ -720,6 +725,15 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         cfg.generalist.steps,
         cfg.generalist.plateau_window,
         cfg.eval.episodes,
+        match cfg.partition.selection {
+            Selection::BelowMedian => "strictly below its median",
+            Selection::LowerHalf => "in its lower half (ties at the median broken by the other mode, then suite order)",
+            Selection::All => "— all of them",
+        },
+        match cfg.eval.mode {
+            crate::training::EvalMode::Deterministic => "mean-action",
+            crate::training::EvalMode::Stochastic => "sampled",
+        },
         cfg.specialist.steps,
         cfg.demos.per_variation,
         cfg.finetune.steps,

@@ -546,6 +546,7 @@ impl Run {
                 .filter(|r| r.success_rate < table.stats.median)
                 .map(|r| r.variation)
                 .collect(),
+            Selection::LowerHalf => lower_half(&table.rows, self.cfg.eval.mode),
         }
     }
 
@@ -571,6 +572,7 @@ impl Run {
             selected.len(),
             match p.selection {
                 Selection::BelowMedian => "below the median",
+                Selection::LowerHalf => "in the lower half",
                 Selection::All => "(all)",
             },
             p.encoder.display_name(),
@@ -909,6 +911,25 @@ impl Run {
     }
 }
 
+/// The ⌊n/2⌋ variations of lowest success in `mode`, ties broken by the other mode's success,
+/// then by suite order; ascending.
+fn lower_half(rows: &[VariationEval], mode: crate::training::EvalMode) -> Vec<usize> {
+    let other = |r: &VariationEval| {
+        let m = if mode == crate::training::EvalMode::Deterministic { r.stochastic } else { r.deterministic };
+        m.map_or(r.success_rate, |m| m.success_rate)
+    };
+    let mut sorted: Vec<&VariationEval> = rows.iter().collect();
+    sorted.sort_by(|a, b| {
+        a.success_rate
+            .total_cmp(&b.success_rate)
+            .then(other(a).total_cmp(&other(b)))
+            .then(a.variation.cmp(&b.variation))
+    });
+    let mut picked: Vec<usize> = sorted[..rows.len() / 2].iter().map(|r| r.variation).collect();
+    picked.sort_unstable();
+    picked
+}
+
 /// The rows of a features file for these ids, in their order; a missing id is an error.
 fn features_from_file(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>> {
     let t = crate::feature_file::load(path).context("[partition] features")?;
@@ -945,4 +966,31 @@ fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::training::{EvalMode, ModeEval};
+
+    #[test]
+    fn the_lower_half_breaks_ties_at_zero_by_the_other_mode() {
+        // Six variations, four at 0% with the mean action: a strict below-median rule (median 0)
+        // selects none; the lower half takes the three worst by sampled success.
+        let rows = |mode: EvalMode| -> Vec<VariationEval> {
+            let table = [(0.0, 0.5), (0.0, 0.1), (0.3, 0.0), (0.0, 0.1), (0.0, 0.9), (0.6, 0.6)];
+            let eval = |v: usize, d: f64, s: f64| VariationEval {
+                variation: v,
+                id: format!("f{v}"),
+                episodes: 10,
+                success_rate: if mode == EvalMode::Deterministic { d } else { s },
+                mean_return: 0.0,
+                deterministic: Some(ModeEval { success_rate: d, mean_return: 0.0 }),
+                stochastic: Some(ModeEval { success_rate: s, mean_return: 0.0 }),
+            };
+            table.iter().enumerate().map(|(v, &(d, s))| eval(v, d, s)).collect()
+        };
+        assert_eq!(lower_half(&rows(EvalMode::Deterministic), EvalMode::Deterministic), vec![0, 1, 3]);
+        assert_eq!(lower_half(&rows(EvalMode::Stochastic), EvalMode::Stochastic), vec![1, 2, 3]);
+    }
 }
