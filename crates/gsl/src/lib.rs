@@ -1,13 +1,16 @@
 //! gsl: Generalist–Specialist Learning with point-cloud task partitioning (GSL-PCD).
 //!
 //! This crate holds the `gsl` command and what the pipeline needs beyond the algorithm crates:
-//! feature files, crash-safe output, and (to come) run directories, config, reports.
+//! `pipeline` (run directories, config, the phases, the experiment), `training` (the PPO loop,
+//! evaluation, metrics), `features`, `report` (report.md and plots), `video`, and crash-safe
+//! output (`fsio`).
 
 #[macro_use]
 pub mod stdout;
 pub mod commands;
 pub mod feature_file;
 pub mod features;
+pub mod font;
 pub mod fsio;
 pub mod fuzz_targets;
 pub mod pipeline;

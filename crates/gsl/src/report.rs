@@ -4,8 +4,8 @@
 use crate::fsio::write_atomic;
 use crate::pipeline::config::RunConfig;
 use crate::pipeline::{
-    phase_names, DemoRecord, EvalTable, PartitionRecord, SpecialistRecord, SuccessStats, CONFIG_FILE,
-    DONE_FILE, PARTITION_FILE, TABLE_FILE,
+    layout, phases, DemoRecord, EvalTable, PartitionRecord, Phase, SpecialistRecord, SuccessStats,
+    CONFIG_FILE, DEMOS_JSON, DONE_FILE, PARTITION_FILE, RESULT_FILE, TABLE_FILE,
 };
 use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
@@ -19,21 +19,12 @@ fn read<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Option<T> {
 }
 
 /// One point of a learning curve: (steps, training success rate, mean return).
-pub type CurvePoint = (u64, Option<f64>, Option<f64>);
-
-/// The (steps, success, return) rows of a metrics.csv.
-pub fn curve(path: &Path) -> Vec<CurvePoint> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
-    crate::training::metrics_rows(&text)
-        .into_iter()
-        .filter_map(|(_, row)| row.map(|r| (r.steps, r.success_rate, r.mean_return)))
-        .collect()
-}
+pub use crate::training::{curve, CurvePoint};
 
 /// Everything a report shows, read from the run directory.
 pub struct RunView {
     pub cfg: RunConfig,
-    pub phases: Vec<(String, PhaseState)>,
+    pub phases: Vec<(Phase, PhaseState)>,
     pub eval: Option<EvalTable>,
     pub partition: Option<PartitionRecord>,
     pub specialists: Vec<Option<SpecialistRecord>>,
@@ -60,11 +51,11 @@ impl RunView {
         let cfg = RunConfig::parse_saved(&text).with_context(|| cfg_path.display().to_string())?;
         // The generated suite's size is in the config; a folder's is known once loaded.
         let n = cfg.suite.objects.as_os_str().is_empty().then_some(cfg.suite.size);
-        let phase = |n: &str| dir.join("phases").join(n);
-        let phases = phase_names(cfg.partition.k)
+        let phase = |n: Phase| layout::phase_dir(dir, n);
+        let phases = phases(cfg.partition.k)
             .into_iter()
             .map(|n| {
-                let p = phase(&n);
+                let p = phase(n);
                 let state = if p.join(DONE_FILE).exists() {
                     PhaseState::Done
                 } else if p.exists() {
@@ -78,15 +69,15 @@ impl RunView {
         Ok(RunView {
             phases,
             // Damaged result files are left out of the report (the run itself refuses them).
-            eval: read::<EvalTable>(&phase("eval").join(TABLE_FILE)).filter(|t| t.check(n).is_ok()),
-            partition: read::<PartitionRecord>(&phase("partition").join(PARTITION_FILE))
+            eval: read::<EvalTable>(&phase(Phase::Eval).join(TABLE_FILE)).filter(|t| t.check(n).is_ok()),
+            partition: read::<PartitionRecord>(&phase(Phase::Partition).join(PARTITION_FILE))
                 .filter(|p| p.check(n, cfg.partition.k).is_ok()),
             specialists: (0..cfg.partition.k)
-                .map(|i| read(&phase(&format!("specialist-{i}")).join("result.json")))
+                .map(|i| read(&phase(Phase::Specialist(i)).join(RESULT_FILE)))
                 .collect(),
-            demos: read::<crate::pipeline::DemoProvenance>(&phase("demos").join("demos.json"))
+            demos: read::<crate::pipeline::DemoProvenance>(&phase(Phase::Demos).join(DEMOS_JSON))
                 .map(|d| d.variations),
-            final_eval: read::<EvalTable>(&phase("final-eval").join(TABLE_FILE))
+            final_eval: read::<EvalTable>(&phase(Phase::FinalEval).join(TABLE_FILE))
                 .filter(|t| t.check(n).is_ok()),
             cfg,
         })
@@ -138,16 +129,16 @@ fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
     let Some(p) = &view.partition else { return Ok(Vec::new()) };
     let suite = std::sync::Arc::new(view.cfg.suite.load()?);
     let mut env = gsl_env::faucet::TurnFaucet::new(suite.clone(), view.cfg.task.clone());
-    let done = |name: &str| dir.join("phases").join(name).join(DONE_FILE).exists();
+    let done = |phase: Phase| layout::is_done(dir, phase);
     let mut out = Vec::new();
     for (g, members) in p.groups.iter().enumerate() {
         let Some(&v) = members.first() else { continue };
         let Some(var) = suite.variations.get(v) else { continue };
-        let mut gif = |phase: &str, file: String| -> Result<Option<String>> {
+        let mut gif = |phase: Phase, file: String| -> Result<Option<String>> {
             if !done(phase) {
                 return Ok(None);
             }
-            let (agent, _) = gsl_rl::checkpoint::load_agent(&dir.join("phases").join(phase))?;
+            let (agent, _) = gsl_rl::checkpoint::load_agent(&layout::phase_dir(dir, phase))?;
             let seed = crate::training::eval_episode_seed(view.cfg.seed, v, 0);
             let mut act = crate::training::eval_policy(&agent, view.cfg.eval.mode, seed);
             let camera = crate::video::CameraChoice::Closeup;
@@ -157,8 +148,8 @@ fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
             crate::video::write(&dir.join(&file), &frames, delay)?;
             Ok(Some(file))
         };
-        let generalist = gif("generalist", format!("group-{g}-generalist.gif"))?;
-        let specialist = gif(&format!("specialist-{g}"), format!("group-{g}-specialist.gif"))?;
+        let generalist = gif(Phase::Generalist, format!("group-{g}-generalist.gif"))?;
+        let specialist = gif(Phase::Specialist(g), format!("group-{g}-specialist.gif"))?;
         out.push(GroupEpisodes { group: g, faucet: var.id.clone(), generalist, specialist });
     }
     Ok(out)

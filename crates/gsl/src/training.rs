@@ -302,6 +302,18 @@ pub fn evaluate(
         .collect()
 }
 
+/// One metrics row as a learning curve's point: (steps, success rate, mean return).
+pub type CurvePoint = (u64, Option<f64>, Option<f64>);
+
+/// The learning curve of a metrics.csv (empty if it cannot be read).
+pub fn curve(path: &std::path::Path) -> Vec<CurvePoint> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
+    metrics_rows(&text)
+        .into_iter()
+        .filter_map(|(_, row)| row.map(|r| (r.steps, r.success_rate, r.mean_return)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -56,7 +56,7 @@ pub fn caption(env: &TurnFaucet, step: usize, reward: Option<f32>, success: bool
 }
 
 fn draw_caption(frame: &mut Frame, text: &str) -> Result<()> {
-    crate::report::plots::register_font();
+    crate::font::register_font();
     let err = |e| anyhow!("drawing a caption: {e:?}");
     let (w, h) = (frame.width as u32, frame.height as u32);
     let font_px = (frame.height as f64 / 20.0).clamp(9.0, 26.0);

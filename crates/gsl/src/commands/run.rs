@@ -159,7 +159,8 @@ pub struct ExperimentArgs {
 /// and intervals.
 pub fn experiment(args: &ExperimentArgs) -> Result<()> {
     if let Some(results) = &args.tables_from {
-        let (_, md) = crate::pipeline::experiment::write_tables(results, results)?;
+        let (res, md) = crate::pipeline::experiment::write_tables(results, results)?;
+        crate::report::plots::experiment_plot(&results.join("experiment.png"), &res)?;
         if args.run.json {
             out!("{}", std::fs::read_to_string(results.join("experiment.json"))?)?;
         } else {
@@ -175,7 +176,7 @@ pub fn experiment(args: &ExperimentArgs) -> Result<()> {
     }
     let dir = args.dir("experiment-");
     let t0 = std::time::Instant::now();
-    let (_lock, md) = locked(&dir, "a gsl experiment", |d| {
+    let (_lock, (res, md)) = locked(&dir, "a gsl experiment", |d| {
         crate::pipeline::experiment::run_experiment(
             d,
             requested,
@@ -184,6 +185,7 @@ pub fn experiment(args: &ExperimentArgs) -> Result<()> {
             args.executor,
         )
     })?;
+    crate::report::plots::experiment_plot(&dir.join("experiment.png"), &res)?;
     if args.json {
         out!("{}", std::fs::read_to_string(dir.join("experiment.json"))?)?;
     } else {
@@ -212,7 +214,7 @@ pub fn specialist(args: &SpecialistArgs) -> Result<()> {
     let run = Run::open(&args.run_dir, None, Progress::new(false))?;
     // One task per specialist: a second one on the same phase (a requeued array task, say)
     // fails at once instead of writing over the first.
-    let phase = run.phase_dir(&format!("specialist-{}", args.index));
+    let phase = run.phase_dir(crate::pipeline::Phase::Specialist(args.index));
     std::fs::create_dir_all(&phase).with_context(|| format!("cannot create {}", phase.display()))?;
     let _lock = DirLock::acquire(&phase, "a specialist task")?;
     let r = run.specialist_task(args.index)?;

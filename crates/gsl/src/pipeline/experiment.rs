@@ -8,11 +8,10 @@
 //! assembled from committed copies (`gsl experiment --tables-from DIR`).
 
 use super::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope, Selection};
+use super::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
 use super::progress::Progress;
 use super::stats::{bootstrap, paired, Cell, Interval, Statistic, RESAMPLES};
-use super::{
-    read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, SuccessStats, CONTINUED, DONE_FILE,
-};
+use super::{read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, SuccessStats, DONE_FILE};
 use crate::features::Encoder;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::training::VariationEval;
@@ -225,7 +224,7 @@ pub fn run_experiment(
     progress: Progress,
     jobs: Option<usize>,
     executor: Option<ExecutorKind>,
-) -> Result<String> {
+) -> Result<(ExperimentResults, String)> {
     if dir.join("shared").join(super::CONFIG_FILE).exists() {
         bail!(
             "{}: an experiment made by an older gsl (one generalist shared by every seed); the protocol now trains one generalist per seed — start a new --run-dir",
@@ -292,14 +291,13 @@ pub fn run_experiment(
             run_arm(dir, shared, arm, s, c, finetune, &results, &progress)?;
         }
     }
-    let (_, md) = write_tables(&results, dir)?;
-    Ok(md)
+    write_tables(&results, dir)
 }
 
 /// The seed's generalist and evaluation, and their record.
 fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> Result<()> {
     let path = record_path(results, GENERALIST_DIR, s);
-    if path.exists() && shared.is_done("eval") {
+    if path.exists() && shared.is_done(Phase::Eval) {
         return Ok(());
     }
     progress.say(&format!("experiment: seed {s}: generalist and evaluation"));
@@ -312,7 +310,7 @@ fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> R
     let rec = GeneralistRecord {
         seed: s,
         root_seed: shared.cfg.seed,
-        steps: trained_steps(&shared.phase_dir("generalist"))?,
+        steps: trained_steps(&shared.phase_dir(Phase::Generalist))?,
         deterministic: det,
         stochastic: sto,
         under_half_stochastic: table.rows.iter().filter(|r| Modes::of(r).stochastic < 0.5).count(),
@@ -360,22 +358,21 @@ fn run_arm(
     // the seed's generalist and evaluation, or for the control everything of its arm before
     // phase 2.
     let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
-    std::fs::create_dir_all(arm_dir.join("phases"))?;
+    std::fs::create_dir_all(layout::phases_dir(&arm_dir))?;
     if control {
-        let from = arms_dir.join(arm.to_string()).join("phases");
+        let from = layout::phases_dir(&arms_dir.join(arm.to_string()));
         for e in std::fs::read_dir(&from).with_context(|| format!("cannot read {}", from.display()))? {
             let e = e?;
-            let ph = e.file_name().to_string_lossy().to_string();
-            if e.file_type()?.is_dir()
-                && !["finetune", "final-eval"].contains(&ph.as_str())
-                && !ph.ends_with(".copying")
-            {
-                copy_phase(&e.path(), &arm_dir.join("phases").join(&ph))?;
+            let phase = Phase::parse(&e.file_name().to_string_lossy());
+            if let Some(ph) = phase.filter(|p| !matches!(p, Phase::Finetune | Phase::FinalEval)) {
+                if e.file_type()?.is_dir() {
+                    copy_phase(&e.path(), &layout::phase_dir(&arm_dir, ph))?;
+                }
             }
         }
     } else {
-        for ph in ["generalist", "eval"] {
-            copy_phase(&shared.phase_dir(ph), &arm_dir.join("phases").join(ph))?;
+        for ph in [Phase::Generalist, Phase::Eval] {
+            copy_phase(&shared.phase_dir(ph), &layout::phase_dir(&arm_dir, ph))?;
         }
     }
     let steps_each = run.cfg.specialist.steps;
@@ -394,9 +391,9 @@ fn run_arm(
 fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bool) -> Result<ArmRecord> {
     let n = run.suite.len();
     let eval: EvalTable =
-        read_checked(&run.phase_dir("eval").join(super::TABLE_FILE), |t: &EvalTable| t.check(Some(n)))?;
+        read_checked(&run.phase_dir(Phase::Eval).join(TABLE_FILE), |t: &EvalTable| t.check(Some(n)))?;
     let finetuned: Option<EvalTable> = if finetune {
-        Some(read_checked(&run.phase_dir("final-eval").join(super::TABLE_FILE), |t: &EvalTable| {
+        Some(read_checked(&run.phase_dir(Phase::FinalEval).join(TABLE_FILE), |t: &EvalTable| {
             t.check(Some(n))
         })?)
     } else {
@@ -404,7 +401,7 @@ fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bo
     };
     let (specialists, grouping): (Vec<SpecialistRecord>, String) = match arm {
         Arm::Continued { scope, k } => (
-            vec![read_json(&run.phase_dir(CONTINUED).join("result.json"))?],
+            vec![read_json(&run.phase_dir(Phase::Continued).join(RESULT_FILE))?],
             format!(
                 "none: the generalist trains on for {k} x {} steps on {} variations",
                 run.cfg.specialist.steps,
@@ -412,9 +409,9 @@ fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bo
             ),
         ),
         _ => {
-            let part: PartitionRecord = read_json(&run.phase_dir("partition").join(super::PARTITION_FILE))?;
+            let part: PartitionRecord = read_json(&run.phase_dir(Phase::Partition).join(PARTITION_FILE))?;
             let recs = (0..part.groups.len())
-                .map(|i| read_json(&run.phase_dir(&format!("specialist-{i}")).join("result.json")))
+                .map(|i| read_json(&run.phase_dir(Phase::Specialist(i)).join(RESULT_FILE)))
                 .collect::<Result<Vec<SpecialistRecord>>>()?;
             let how = if part.method == "oracle" {
                 "the generator's families".to_string()
@@ -508,15 +505,14 @@ pub fn read_results(results: &Path) -> Result<(RunConfig, Vec<GeneralistRecord>,
     Ok((cfg, gens, arms))
 }
 
-/// Builds `experiment.json`, `experiment.md` and `experiment.png` in `out` from the records
-/// under `results`.
+/// Builds `experiment.json` and `experiment.md` in `out` from the records under `results`
+/// (the picture is the report's: `report::plots::experiment_plot`).
 pub fn write_tables(results: &Path, out: &Path) -> Result<(ExperimentResults, String)> {
     let (cfg, gens, records) = read_results(results)?;
     let res = summarise(&cfg, gens, records);
     let md = markdown(&cfg, &res);
     write_json(&out.join("experiment.json"), &res)?;
     write_atomic(&out.join("experiment.md"), md.as_bytes())?;
-    crate::report::plots::experiment_plot(&out.join("experiment.png"), &res)?;
     Ok((res, md))
 }
 

@@ -14,8 +14,10 @@
 
 pub mod config;
 pub mod experiment;
+pub mod layout;
 pub mod lock;
 pub mod progress;
+pub mod records;
 pub mod slurm;
 pub mod stats;
 
@@ -36,10 +38,15 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub const CONFIG_FILE: &str = "config.toml";
-/// What marks a directory as a gsl run: its kind and the hash of the `config.toml` it started
-/// with.
-pub const MARKER_FILE: &str = "gsl-run.json";
+pub use layout::{
+    Phase, CONFIG_FILE, DEMOS_FILE, DEMOS_JSON, DONE_FILE, MARKER_FILE, PARTITION_FILE, RESULT_FILE,
+    SUMMARY_FILE, TABLE_CSV, TABLE_FILE,
+};
+pub(crate) use records::read_checked;
+pub use records::{
+    specialists_mean, DemoProvenance, DemoRecord, EvalTable, PartitionRecord, RunSummary, SpecialistRecord,
+    SuccessStats,
+};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Marker {
@@ -63,12 +70,6 @@ pub(crate) fn only_lock_inside(dir: &Path) -> Result<bool> {
     }
     Ok(true)
 }
-pub const DONE_FILE: &str = "DONE";
-pub const TABLE_FILE: &str = "table.json";
-pub const PARTITION_FILE: &str = "partition.json";
-pub const DEMOS_FILE: &str = "demos.safetensors";
-/// The continued generalist's phase (an experiment's control arm).
-pub const CONTINUED: &str = "continued";
 
 /// An open run directory with its resolved config and the suite it runs on.
 pub struct Run {
@@ -78,221 +79,12 @@ pub struct Run {
     pub progress: Progress,
 }
 
-/// The paper's Table 1 over a per-variation success table.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SuccessStats {
-    pub count: usize,
-    pub mean: f64,
-    pub median: f64,
-    pub max: f64,
-    pub min: f64,
-    pub upper_quartile: f64,
-    pub lower_quartile: f64,
-}
-
-impl SuccessStats {
-    /// Quartiles by linear interpolation between order statistics (numpy's default).
-    pub fn of(rates: &[f64]) -> SuccessStats {
-        let mut s = rates.to_vec();
-        s.sort_by(f64::total_cmp);
-        let q = |p: f64| {
-            if s.is_empty() {
-                return f64::NAN;
-            }
-            let x = p * (s.len() - 1) as f64;
-            let (i, f) = (x.floor() as usize, x - x.floor());
-            s[i] + f * (s[(i + 1).min(s.len() - 1)] - s[i])
-        };
-        SuccessStats {
-            count: s.len(),
-            mean: s.iter().sum::<f64>() / s.len().max(1) as f64,
-            median: q(0.5),
-            max: q(1.0),
-            min: q(0.0),
-            upper_quartile: q(0.75),
-            lower_quartile: q(0.25),
-        }
-    }
-}
-
-/// A per-variation evaluation with its statistics (`eval/` and `final-eval/`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct EvalTable {
-    pub rows: Vec<VariationEval>,
-    /// Statistics of the acting mode (`mode`).
-    pub stats: SuccessStats,
-    #[serde(default)]
-    pub mode: Option<crate::training::EvalMode>,
-    /// Table 1 in each mode (absent in tables written before both were kept).
-    #[serde(default)]
-    pub stats_deterministic: Option<SuccessStats>,
-    #[serde(default)]
-    pub stats_stochastic: Option<SuccessStats>,
-}
-
-impl EvalTable {
-    /// The table is whole: rows, each variation once and inside a suite of `n` (when known),
-    /// rates in [0, 1]. An edited or damaged `table.json` is an error, not an index panic.
-    pub fn check(&self, n: Option<usize>) -> std::result::Result<(), String> {
-        if self.rows.is_empty() {
-            return Err("no rows".into());
-        }
-        let mut seen = std::collections::BTreeSet::new();
-        for r in &self.rows {
-            if n.is_some_and(|n| r.variation >= n) {
-                return Err(format!("variation {} is outside the suite of {}", r.variation, n.unwrap_or(0)));
-            }
-            if !seen.insert(r.variation) {
-                return Err(format!("variation {} appears twice", r.variation));
-            }
-            if !(0.0..=1.0).contains(&r.success_rate) {
-                return Err(format!(
-                    "variation {}: success rate {} is not in [0, 1]",
-                    r.variation, r.success_rate
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    pub fn new(rows: Vec<VariationEval>, mode: crate::training::EvalMode) -> EvalTable {
-        let rates: Vec<f64> = rows.iter().map(|r| r.success_rate).collect();
-        let of = |f: fn(&VariationEval) -> Option<crate::training::ModeEval>| {
-            let r: Option<Vec<f64>> = rows.iter().map(|r| f(r).map(|m| m.success_rate)).collect();
-            r.map(|r| SuccessStats::of(&r))
-        };
-        EvalTable {
-            stats: SuccessStats::of(&rates),
-            mode: Some(mode),
-            stats_deterministic: of(|r| r.deterministic),
-            stats_stochastic: of(|r| r.stochastic),
-            rows,
-        }
-    }
-    pub fn rate(&self, variation: usize) -> Option<f64> {
-        self.rows.iter().find(|r| r.variation == variation).map(|r| r.success_rate)
-    }
-    /// Mean success over some variations.
-    pub fn mean_over(&self, variations: &[usize]) -> f64 {
-        let r: Vec<f64> = variations.iter().filter_map(|&v| self.rate(v)).collect();
-        r.iter().sum::<f64>() / r.len().max(1) as f64
-    }
-}
-
-/// What the partition phase decided.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct PartitionRecord {
-    /// Where the features came from: the encoder's name or the features file.
-    pub features: String,
-    /// The generalist's median success rate that selection compared against.
-    pub median: f64,
-    /// Selected variations (suite indices), in suite order.
-    pub selected: Vec<usize>,
-    pub selected_ids: Vec<String>,
-    pub method: String,
-    pub k: usize,
-    /// Group of each selected variation.
-    pub labels: Vec<usize>,
-    /// Suite indices of each group.
-    pub groups: Vec<Vec<usize>>,
-    pub cost: f64,
-    /// The selected variations' features after normalisation and PCA (the plane the report plots).
-    pub reduced: Vec<Vec<f64>>,
-    pub explained_variance_ratio: Option<Vec<f64>>,
-}
-
-/// One specialist's result (`specialist-K/result.json`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct SpecialistRecord {
-    pub index: usize,
-    pub variations: Vec<usize>,
-    pub steps: u64,
-    pub eval: Vec<VariationEval>,
-    pub mean_success: f64,
-}
-
-/// Provenance of the demo set (`demos/demos.json`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct DemoProvenance {
-    pub variations: Vec<DemoRecord>,
-}
-
-/// Where one variation's demonstrations came from.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct DemoRecord {
-    pub variation: usize,
-    pub id: String,
-    /// "specialist-K" or "generalist".
-    pub source: String,
-    pub episodes: usize,
-    pub samples: usize,
-    /// How the source policy acted: demonstrations are its mean actions ("deterministic").
-    #[serde(default)]
-    pub mode: Option<crate::training::EvalMode>,
-}
-
-/// The numbers a run ends with (printed by `gsl run`, read by the report and `gsl experiment`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RunSummary {
-    pub generalist: SuccessStats,
-    pub selected: usize,
-    pub group_sizes: Vec<usize>,
-    /// Mean success on the selected variations: generalist, specialists, fine-tuned policy.
-    pub selected_generalist: f64,
-    pub selected_specialists: f64,
-    /// Each specialist's mean success on its own group.
-    pub specialist_success: Vec<f64>,
-    /// After the fine-tune (absent when an experiment arm stops at the specialists).
-    pub selected_final: Option<f64>,
-    pub final_all: Option<SuccessStats>,
-    pub demo_episodes: Option<usize>,
-}
-
-/// Mean success of the specialists over every variation they own (each variation counts once).
-pub fn specialists_mean<'a>(records: impl IntoIterator<Item = &'a SpecialistRecord>) -> f64 {
-    let rates: Vec<f64> = records.into_iter().flat_map(|s| s.eval.iter().map(|r| r.success_rate)).collect();
-    rates.iter().sum::<f64>() / rates.len().max(1) as f64
-}
-
-pub fn phase_names(k: usize) -> Vec<String> {
-    let mut v: Vec<String> = ["generalist", "eval", "partition"].map(String::from).to_vec();
-    v.extend((0..k).map(|i| format!("specialist-{i}")));
-    v.extend(["demos", "finetune", "final-eval"].map(String::from));
+/// The phases of a run with k specialists, in order.
+pub fn phases(k: usize) -> Vec<Phase> {
+    let mut v = vec![Phase::Generalist, Phase::Eval, Phase::Partition];
+    v.extend((0..k).map(Phase::Specialist));
+    v.extend([Phase::Demos, Phase::Finetune, Phase::FinalEval]);
     v
-}
-
-impl PartitionRecord {
-    /// The record is whole: k non-empty groups of variations inside a suite of `n` (when
-    /// known), one label per selected variation.
-    pub fn check(&self, n: Option<usize>, k: usize) -> std::result::Result<(), String> {
-        if self.groups.len() != k || self.k != k {
-            return Err(format!("{} groups (k = {}), but the run's k is {k}", self.groups.len(), self.k));
-        }
-        if let Some(g) = self.groups.iter().position(|g| g.is_empty()) {
-            return Err(format!("group {g} is empty"));
-        }
-        if self.labels.len() != self.selected.len() || self.labels.iter().any(|&l| l >= k) {
-            return Err("labels do not match the selected variations and k".into());
-        }
-        if let Some(n) = n {
-            if let Some(v) = self.groups.iter().flatten().chain(&self.selected).find(|&&v| v >= n) {
-                return Err(format!("variation {v} is outside the suite of {n}"));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Reads a result file and checks it, naming the file when it is damaged.
-fn read_checked<T: for<'de> Deserialize<'de>>(
-    path: &Path,
-    check: impl FnOnce(&T) -> std::result::Result<(), String>,
-) -> Result<T> {
-    let value: T = read_json(path)?;
-    check(&value).map_err(|e| {
-        anyhow::anyhow!("{}: damaged ({e}); remove the phase's DONE file to redo it", path.display())
-    })?;
-    Ok(value)
 }
 
 impl Run {
@@ -305,7 +97,7 @@ impl Run {
             if gsl_rl::checkpoint::has_checkpoint(dir) {
                 bail!("{}: a `gsl train` output (it has a checkpoint), not a run directory: pick another --run-dir", dir.display());
             }
-            if marker_path.exists() || dir.join("phases").exists() {
+            if marker_path.exists() || layout::phases_dir(dir).exists() {
                 bail!(
                     "{}: config.toml is missing from this run directory, so it cannot be resumed safely: restore it, or start a new --run-dir",
                     dir.display()
@@ -361,20 +153,20 @@ impl Run {
         Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress })
     }
 
-    pub fn phase_dir(&self, name: &str) -> PathBuf {
-        self.dir.join("phases").join(name)
+    pub fn phase_dir(&self, phase: Phase) -> PathBuf {
+        layout::phase_dir(&self.dir, phase)
     }
 
-    pub fn is_done(&self, name: &str) -> bool {
-        self.phase_dir(name).join(DONE_FILE).exists()
+    pub fn is_done(&self, phase: Phase) -> bool {
+        layout::is_done(&self.dir, phase)
     }
 
-    fn mark_done(&self, name: &str) -> Result<()> {
-        write_atomic(&self.phase_dir(name).join(DONE_FILE), b"")
+    fn mark_done(&self, phase: Phase) -> Result<()> {
+        write_atomic(&self.phase_dir(phase).join(DONE_FILE), b"")
     }
 
-    fn task_json(&self, phase: &str, variations: &[usize]) -> serde_json::Value {
-        serde_json::json!({"env": "faucet", "phase": phase, "variations": variations})
+    fn task_json(&self, phase: Phase, variations: &[usize]) -> serde_json::Value {
+        serde_json::json!({"env": "faucet", "phase": phase.name(), "variations": variations})
     }
 
     fn venv(&self, variations: Vec<usize>, seed: u64) -> Result<VecEnv<TurnFaucet>> {
@@ -420,7 +212,7 @@ impl Run {
             summary.final_all = Some(fin.stats);
             summary.demo_episodes = Some(demos.num_episodes());
         }
-        write_json(&self.dir.join("summary.json"), &summary)?;
+        write_json(&self.dir.join(SUMMARY_FILE), &summary)?;
         Ok(summary)
     }
 
@@ -429,7 +221,7 @@ impl Run {
     #[allow(clippy::too_many_arguments)]
     fn train_phase(
         &self,
-        name: &str,
+        name: Phase,
         variations: Vec<usize>,
         steps: u64,
         init: Option<&Agent>,
@@ -442,7 +234,7 @@ impl Run {
         }
         let dir = self.phase_dir(name);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let seed = stream_seed(self.cfg.seed, name);
+        let seed = stream_seed(self.cfg.seed, &name.name());
         let mut venv = self.venv(variations.clone(), seed)?;
         let mut ppo = if gsl_rl::checkpoint::has_checkpoint(&dir) {
             let (ppo, _, damaged) = Ppo::load_resumable(&dir)?;
@@ -460,7 +252,7 @@ impl Run {
             }
             ppo
         };
-        let bar = self.progress.bar(name, steps, ppo.global_step);
+        let bar = self.progress.bar(&name.name(), steps, ppo.global_step);
         train_loop(
             &mut ppo,
             &mut venv,
@@ -477,7 +269,7 @@ impl Run {
         Ok(())
     }
 
-    fn load_agent(&self, name: &str) -> Result<Agent> {
+    fn load_agent(&self, name: Phase) -> Result<Agent> {
         let (agent, _) = gsl_rl::checkpoint::load_agent(&self.phase_dir(name))
             .with_context(|| format!("phase {name} has no policy"))?;
         Ok(agent)
@@ -486,7 +278,7 @@ impl Run {
     pub fn generalist(&self) -> Result<()> {
         let g = &self.cfg.generalist;
         let plateau = Plateau { window: g.plateau_window, margin: g.plateau_margin };
-        self.train_phase("generalist", self.all_variations(), g.steps, None, None, Some(plateau), true)
+        self.train_phase(Phase::Generalist, self.all_variations(), g.steps, None, None, Some(plateau), true)
     }
 
     fn eval_seed(&self) -> u64 {
@@ -494,7 +286,7 @@ impl Run {
         stream_seed(self.cfg.seed, "eval")
     }
 
-    fn eval_phase(&self, name: &str, policy: &str, cfg: &config::EvalConfig) -> Result<EvalTable> {
+    fn eval_phase(&self, name: Phase, policy: Phase, cfg: &config::EvalConfig) -> Result<EvalTable> {
         let (episodes, mode) = (cfg.episodes, cfg.mode);
         let path = self.phase_dir(name).join(TABLE_FILE);
         if self.is_done(name) {
@@ -515,7 +307,7 @@ impl Run {
         let table = EvalTable::new(rows, mode);
         std::fs::create_dir_all(self.phase_dir(name))?;
         write_json(&path, &table)?;
-        write_atomic(&self.phase_dir(name).join("table.csv"), table_csv(&table, &self.suite).as_bytes())?;
+        write_atomic(&self.phase_dir(name).join(TABLE_CSV), table_csv(&table, &self.suite).as_bytes())?;
         self.mark_done(name)?;
         for (m, s) in [("deterministic", &table.stats_deterministic), ("stochastic", &table.stats_stochastic)]
         {
@@ -533,7 +325,7 @@ impl Run {
     }
 
     pub fn eval(&self) -> Result<EvalTable> {
-        self.eval_phase("eval", "generalist", &self.cfg.eval)
+        self.eval_phase(Phase::Eval, Phase::Generalist, &self.cfg.eval)
     }
 
     /// The variations a specialist is trained for.
@@ -551,7 +343,7 @@ impl Run {
     }
 
     pub fn partition(&self, table: &EvalTable) -> Result<PartitionRecord> {
-        let name = "partition";
+        let name = Phase::Partition;
         let dir = self.phase_dir(name);
         if self.is_done(name) {
             let (n, k) = (self.suite.len(), self.cfg.partition.k);
@@ -671,9 +463,9 @@ impl Run {
             reduced: Vec::new(),
             explained_variance_ratio: None,
         };
-        std::fs::create_dir_all(self.phase_dir("partition"))?;
-        write_json(&self.phase_dir("partition").join(PARTITION_FILE), &record)?;
-        self.mark_done("partition")?;
+        std::fs::create_dir_all(self.phase_dir(Phase::Partition))?;
+        write_json(&self.phase_dir(Phase::Partition).join(PARTITION_FILE), &record)?;
+        self.mark_done(Phase::Partition)?;
         Ok(record)
     }
 
@@ -700,10 +492,10 @@ impl Run {
             slurm::run_specialists(self, &indices)?;
             return indices
                 .iter()
-                .map(|&i| read_json(&self.phase_dir(&format!("specialist-{i}")).join("result.json")))
+                .map(|&i| read_json(&self.phase_dir(Phase::Specialist(i)).join(RESULT_FILE)))
                 .collect();
         }
-        let gen = self.load_agent("generalist")?;
+        let gen = self.load_agent(Phase::Generalist)?;
         let jobs = match self.cfg.executor.jobs {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             j => j,
@@ -721,23 +513,23 @@ impl Run {
     /// One specialist, as a Slurm array task runs it (`gsl specialist`): needs the generalist
     /// and the partition done, writes only `phases/specialist-<index>/`.
     pub fn specialist_task(&self, index: usize) -> Result<SpecialistRecord> {
-        if !self.is_done("partition") {
+        if !self.is_done(Phase::Partition) {
             bail!("{}: the partition phase is not done; specialists come after it", self.dir.display());
         }
         let (n, k) = (self.suite.len(), self.cfg.partition.k);
         let part: PartitionRecord =
-            read_checked(&self.phase_dir("partition").join(PARTITION_FILE), |p: &PartitionRecord| {
+            read_checked(&self.phase_dir(Phase::Partition).join(PARTITION_FILE), |p: &PartitionRecord| {
                 p.check(Some(n), k)
             })?;
         let group = part.groups.get(index).cloned().with_context(|| {
             format!("specialist {index} does not exist (the partition has {} groups)", part.groups.len())
         })?;
-        self.specialist(index, group, &self.load_agent("generalist")?)
+        self.specialist(index, group, &self.load_agent(Phase::Generalist)?)
     }
 
     fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {
         let steps = self.cfg.specialist.steps;
-        self.train_and_evaluate(&format!("specialist-{index}"), index, group.clone(), group, steps, gen)
+        self.train_and_evaluate(Phase::Specialist(index), index, group.clone(), group, steps, gen)
     }
 
     /// The control for specialists being more samples: no partition, the generalist trains on
@@ -749,22 +541,22 @@ impl Run {
         selected: Vec<usize>,
         steps: u64,
     ) -> Result<SpecialistRecord> {
-        let gen = self.load_agent("generalist")?;
-        self.train_and_evaluate(CONTINUED, 0, train_on, selected, steps, &gen)
+        let gen = self.load_agent(Phase::Generalist)?;
+        self.train_and_evaluate(Phase::Continued, 0, train_on, selected, steps, &gen)
     }
 
     /// Trains phase `name` from `gen` on `train_on`, evaluates it on `eval_on` (both modes)
     /// and writes its `result.json`.
     fn train_and_evaluate(
         &self,
-        name: &str,
+        name: Phase,
         index: usize,
         train_on: Vec<usize>,
         eval_on: Vec<usize>,
         steps: u64,
         gen: &Agent,
     ) -> Result<SpecialistRecord> {
-        let result_path = self.phase_dir(name).join("result.json");
+        let result_path = self.phase_dir(name).join(RESULT_FILE);
         if self.is_done(name) {
             return read_json(&result_path);
         }
@@ -815,9 +607,9 @@ impl Run {
             demo_episodes: None,
         };
         if finetune {
-            let mut sources: Vec<String> = vec!["generalist".into(); self.suite.len()];
+            let mut sources = vec![Phase::Generalist; self.suite.len()];
             for &v in &train_on {
-                sources[v] = CONTINUED.into();
+                sources[v] = Phase::Continued;
             }
             let demos = self.demos_from(sources)?;
             self.finetune(&demos)?;
@@ -826,24 +618,24 @@ impl Run {
             summary.final_all = Some(fin.stats);
             summary.demo_episodes = Some(demos.num_episodes());
         }
-        write_json(&self.dir.join("summary.json"), &summary)?;
+        write_json(&self.dir.join(SUMMARY_FILE), &summary)?;
         Ok(summary)
     }
 
     /// Demos of every variation from its specialist, or from the generalist where none.
     pub fn demos(&self, part: &PartitionRecord) -> Result<DemoSet> {
-        let mut sources: Vec<String> = vec!["generalist".into(); self.suite.len()];
+        let mut sources = vec![Phase::Generalist; self.suite.len()];
         for (i, g) in part.groups.iter().enumerate() {
             for &v in g {
-                sources[v] = format!("specialist-{i}");
+                sources[v] = Phase::Specialist(i);
             }
         }
         self.demos_from(sources)
     }
 
     /// Demos of variation v from the policy of phase `sources[v]`.
-    fn demos_from(&self, sources: Vec<String>) -> Result<DemoSet> {
-        let name = "demos";
+    fn demos_from(&self, sources: Vec<Phase>) -> Result<DemoSet> {
+        let name = Phase::Demos;
         let dir = self.phase_dir(name);
         if self.is_done(name) {
             return Ok(DemoSet::load(&dir.join(DEMOS_FILE))?);
@@ -851,7 +643,7 @@ impl Run {
         let mut agents = std::collections::BTreeMap::new();
         for s in &sources {
             if !agents.contains_key(s) {
-                agents.insert(s.clone(), self.load_agent(s)?);
+                agents.insert(*s, self.load_agent(*s)?);
             }
         }
         let d = &self.cfg.demos;
@@ -880,7 +672,7 @@ impl Run {
             records.push(DemoRecord {
                 variation: v,
                 id: self.suite.variations[v].id.clone(),
-                source: sources[v].clone(),
+                source: sources[v].name(),
                 episodes: s.num_episodes(),
                 samples: s.len(),
                 mode: Some(crate::training::EvalMode::Deterministic),
@@ -894,20 +686,20 @@ impl Run {
         }
         std::fs::create_dir_all(&dir)?;
         all.save(&dir.join(DEMOS_FILE))?;
-        write_json(&dir.join("demos.json"), &DemoProvenance { variations: records })?;
+        write_json(&dir.join(DEMOS_JSON), &DemoProvenance { variations: records })?;
         self.mark_done(name)?;
         Ok(all)
     }
 
     pub fn finetune(&self, demos: &DemoSet) -> Result<()> {
-        let gen = self.load_agent("generalist")?;
+        let gen = self.load_agent(Phase::Generalist)?;
         let f = &self.cfg.finetune;
         let d = Demos { set: demos, dapg: &f.dapg };
-        self.train_phase("finetune", self.all_variations(), f.steps, Some(&gen), Some(d), None, true)
+        self.train_phase(Phase::Finetune, self.all_variations(), f.steps, Some(&gen), Some(d), None, true)
     }
 
     pub fn final_eval(&self) -> Result<EvalTable> {
-        self.eval_phase("final-eval", "finetune", &self.cfg.final_eval)
+        self.eval_phase(Phase::FinalEval, Phase::Finetune, &self.cfg.final_eval)
     }
 }
 

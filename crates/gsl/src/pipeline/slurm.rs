@@ -7,7 +7,7 @@
 //! again waits on the job ids still queued or running and submits only what is missing.
 
 use super::config::SlurmConfig;
-use super::{Run, DONE_FILE};
+use super::{Phase, Run, DONE_FILE};
 use crate::fsio::write_atomic;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -111,7 +111,7 @@ fn query(job: &str) -> Result<BTreeMap<usize, TaskState>> {
 }
 
 fn log_path(run: &Run, index: usize, job: &str) -> PathBuf {
-    run.phase_dir(&format!("specialist-{index}")).join(format!("slurm-{job}_{index}.out"))
+    run.phase_dir(Phase::Specialist(index)).join(format!("slurm-{job}_{index}.out"))
 }
 
 fn submit(run: &Run, cfg: &SlurmConfig, indices: &[usize]) -> Result<String> {
@@ -123,7 +123,7 @@ fn submit(run: &Run, cfg: &SlurmConfig, indices: &[usize]) -> Result<String> {
     let dir = std::fs::canonicalize(&run.dir)?;
     for &i in indices {
         // Slurm opens the output file before the task starts; its folder must exist.
-        std::fs::create_dir_all(run.phase_dir(&format!("specialist-{i}")))?;
+        std::fs::create_dir_all(run.phase_dir(Phase::Specialist(i)))?;
     }
     let array: Vec<String> = indices.iter().map(|i| i.to_string()).collect();
     let mut cmd = tool("sbatch")?;
@@ -164,19 +164,19 @@ fn save_state(path: &Path, state: &SlurmState) -> Result<()> {
 /// Trains the specialists `indices` on Slurm and returns when each has its DONE marker.
 pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
     let cfg = &run.cfg.executor.slurm;
-    let state_path = run.dir.join("phases").join(STATE_FILE);
+    let state_path = super::layout::phases_dir(&run.dir).join(STATE_FILE);
     let mut state: SlurmState = match std::fs::read_to_string(&state_path) {
         Ok(t) => serde_json::from_str(&t).with_context(|| format!("{}: unreadable", state_path.display()))?,
         Err(_) => SlurmState::default(),
     };
-    let done = |i: usize| run.phase_dir(&format!("specialist-{i}")).join(DONE_FILE).exists();
+    let done = |i: usize| run.phase_dir(Phase::Specialist(i)).join(DONE_FILE).exists();
     let poll = Duration::from_secs_f64(cfg.poll_seconds.max(0.05));
     let mut last_seen: BTreeMap<usize, TaskState> = BTreeMap::new();
     // Per task: a progress bar fed from the metrics.csv the task writes, and its rows shown.
     let mut bars: BTreeMap<usize, super::progress::PhaseBar> = indices
         .iter()
         .filter(|&&i| !done(i))
-        .map(|&i| (i, run.progress.bar(&format!("specialist-{i}"), run.cfg.specialist.steps, 0)))
+        .map(|&i| (i, run.progress.bar(&Phase::Specialist(i).name(), run.cfg.specialist.steps, 0)))
         .collect();
     let mut rows_shown: BTreeMap<usize, usize> = BTreeMap::new();
     // When each job was first unknown to both squeue and sacct.
@@ -204,7 +204,7 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
             }
             let st = jobs[&job].get(&i).cloned().unwrap_or(TaskState::Unknown);
             if last_seen.get(&i) != Some(&st) {
-                run.progress.say(&format!("specialist-{i}: slurm job {job}_{i} {}", describe(&st)));
+                run.progress.say(&format!("{}: slurm job {job}_{i} {}", Phase::Specialist(i), describe(&st)));
                 last_seen.insert(i, st.clone());
             }
             match st {
@@ -253,8 +253,8 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
             continue;
         }
         for &i in &pending {
-            let curve = crate::report::curve(
-                &run.phase_dir(&format!("specialist-{i}")).join(crate::training::METRICS_FILE),
+            let curve = crate::training::curve(
+                &run.phase_dir(Phase::Specialist(i)).join(crate::training::METRICS_FILE),
             );
             if curve.len() > rows_shown.get(&i).copied().unwrap_or(0) {
                 let &(steps, success_rate, mean_return) = curve.last().expect("non-empty");

@@ -6,16 +6,7 @@ use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
-const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-
-/// Makes the bundled font plotters' "sans-serif" (once per process).
-pub fn register_font() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // The bytes are a valid TrueType font shipped with the crate.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
+use crate::font::register_font;
 
 fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("drawing a plot: {e:?}")
@@ -119,13 +110,13 @@ fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
         .phases
         .iter()
         .map(|(n, _)| n)
-        .filter(|n| n.as_str() == "generalist" || n.starts_with("specialist-") || n.as_str() == "finetune")
+        .filter(|n| n.trains())
         .map(|n| {
-            let pts = curve(&dir.join("phases").join(n).join(crate::training::METRICS_FILE))
+            let pts = curve(&crate::pipeline::layout::phase_dir(dir, *n).join(crate::training::METRICS_FILE))
                 .into_iter()
                 .filter_map(|(s, sr, _)| Some((s as f64, sr?)))
                 .collect();
-            (n.clone(), pts)
+            (n.name(), pts)
         })
         .filter(|(_, p): &(String, Vec<(f64, f64)>)| !p.is_empty())
         .collect();

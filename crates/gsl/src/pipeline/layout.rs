@@ -1,0 +1,125 @@
+//! The run directory's layout: every phase, path and file name of a run is defined here and
+//! nowhere else.
+//!
+//! ```text
+//! DIR/config.toml            the resolved config            (CONFIG_FILE)
+//! DIR/gsl-run.json           the marker: kind, config hash  (MARKER_FILE)
+//! DIR/summary.json           the run's summary              (SUMMARY_FILE)
+//! DIR/phases/<phase>/DONE    a finished phase               (DONE_FILE)
+//!   generalist/, specialist-K/, continued/, finetune/: checkpoints, metrics.csv, tb/
+//!   eval/, final-eval/: table.json, table.csv
+//!   partition/: partition.json, features.npy
+//!   specialist-K/, continued/: result.json
+//!   demos/: demos.safetensors, demos.json
+//! ```
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub const CONFIG_FILE: &str = "config.toml";
+/// Marks a folder as a gsl run directory (its kind and the hash of its config).
+pub const MARKER_FILE: &str = "gsl-run.json";
+pub const SUMMARY_FILE: &str = "summary.json";
+pub const PHASES_DIR: &str = "phases";
+pub const DONE_FILE: &str = "DONE";
+pub const TABLE_FILE: &str = "table.json";
+pub const TABLE_CSV: &str = "table.csv";
+pub const PARTITION_FILE: &str = "partition.json";
+/// A trained-and-evaluated phase's record (a specialist, the continued generalist).
+pub const RESULT_FILE: &str = "result.json";
+pub const DEMOS_FILE: &str = "demos.safetensors";
+pub const DEMOS_JSON: &str = "demos.json";
+
+/// One phase of a run. Its name is its folder under `phases/` and the name of its seed stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Phase {
+    Generalist,
+    Eval,
+    Partition,
+    Specialist(usize),
+    /// The continued generalist (an experiment's control arm).
+    Continued,
+    Demos,
+    Finetune,
+    FinalEval,
+}
+
+impl Phase {
+    pub fn name(&self) -> String {
+        match self {
+            Phase::Generalist => "generalist".into(),
+            Phase::Eval => "eval".into(),
+            Phase::Partition => "partition".into(),
+            Phase::Specialist(i) => format!("specialist-{i}"),
+            Phase::Continued => "continued".into(),
+            Phase::Demos => "demos".into(),
+            Phase::Finetune => "finetune".into(),
+            Phase::FinalEval => "final-eval".into(),
+        }
+    }
+
+    /// The phase a folder name under `phases/` holds.
+    pub fn parse(name: &str) -> Option<Phase> {
+        Some(match name {
+            "generalist" => Phase::Generalist,
+            "eval" => Phase::Eval,
+            "partition" => Phase::Partition,
+            "continued" => Phase::Continued,
+            "demos" => Phase::Demos,
+            "finetune" => Phase::Finetune,
+            "final-eval" => Phase::FinalEval,
+            _ => Phase::Specialist(name.strip_prefix("specialist-")?.parse().ok()?),
+        })
+    }
+
+    /// Phases that train a policy (they hold a checkpoint and metrics.csv).
+    pub fn trains(&self) -> bool {
+        matches!(self, Phase::Generalist | Phase::Specialist(_) | Phase::Continued | Phase::Finetune)
+    }
+}
+
+impl fmt::Display for Phase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
+/// `DIR/phases`.
+pub fn phases_dir(run: &Path) -> PathBuf {
+    run.join(PHASES_DIR)
+}
+
+/// `DIR/phases/<phase>`.
+pub fn phase_dir(run: &Path, phase: Phase) -> PathBuf {
+    phases_dir(run).join(phase.name())
+}
+
+/// The phase has its DONE marker.
+pub fn is_done(run: &Path, phase: Phase) -> bool {
+    phase_dir(run, phase).join(DONE_FILE).exists()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for p in [
+            Phase::Generalist,
+            Phase::Eval,
+            Phase::Partition,
+            Phase::Specialist(0),
+            Phase::Specialist(12),
+            Phase::Continued,
+            Phase::Demos,
+            Phase::Finetune,
+            Phase::FinalEval,
+        ] {
+            assert_eq!(Phase::parse(&p.name()), Some(p));
+        }
+        for bad in ["specialist-", "specialist-x", "tb", "generalist.copying"] {
+            assert_eq!(Phase::parse(bad), None);
+        }
+    }
+}
