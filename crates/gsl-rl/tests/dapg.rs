@@ -56,6 +56,49 @@ fn dapg_gradient_is_ppo_gradient_plus_weighted_demo_gradient() {
     for ((a, b), d) in g2.iter().zip(&g0).zip(&d1) {
         assert!((a - b - 2.0 * d).abs() < 1e-4 * (1.0 + d.abs()), "{a} {b} {d}");
     }
+    // g_demo is the gradient of the demonstrations' mean negative log-likelihood, on the demo
+    // rows of this minibatch: checked against central differences of that loss computed from
+    // the agent's own log-density, so a wrong sign or a gradient of other rows fails.
+    let agent = ppo.agent.clone();
+    let od = agent.obs_dim();
+    let ad = agent.act_dim();
+    let mut obs: Vec<f32> = rows.iter().flat_map(|&i| demos.obs[i * od..(i + 1) * od].to_vec()).collect();
+    agent.obs_norm.normalize(&mut obs);
+    let nll = |params: &[f32]| -> f64 {
+        let mut a = agent.clone();
+        a.params.copy_from_slice(params);
+        let mut cache = gsl_rl::mlp::Cache::default();
+        a.mean(&obs, rows.len(), &mut cache);
+        let means = cache.output().to_vec();
+        let lp: f64 = rows
+            .iter()
+            .enumerate()
+            .map(|(r, &i)| {
+                f64::from(a.log_prob(&means[r * ad..(r + 1) * ad], &demos.actions[i * ad..(i + 1) * ad]))
+            })
+            .sum();
+        -lp / rows.len() as f64
+    };
+    let n_actor = agent.actor_range().end;
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    // Every log-std coordinate, and the actor's output-layer weights (the largest gradients).
+    let coords: Vec<usize> = agent.log_std_range().chain(n_actor.saturating_sub(3 * 64)..n_actor).collect();
+    for &c in &coords {
+        let eps = 1e-2f32;
+        let (mut up, mut down) = (agent.params.clone(), agent.params.clone());
+        up[c] += eps;
+        down[c] -= eps;
+        let fd = (nll(&up) - nll(&down)) / (2.0 * f64::from(eps));
+        let an = f64::from(d1[c]);
+        if fd.abs() > 1e-2 {
+            assert!(fd.signum() == an.signum(), "coordinate {c}: finite difference {fd}, gradient {an}");
+            worst = worst.max((fd - an).abs() / fd.abs());
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "only {checked} coordinates with a visible gradient");
+    assert!(worst < 0.05, "demo gradient off its finite difference by {worst:.3} (relative)");
 }
 
 fn train(suite: &Arc<FaucetSuite>, variation: usize, demos: Option<&DemoSet>, steps: u64) -> f64 {
@@ -68,7 +111,8 @@ fn train(suite: &Arc<FaucetSuite>, variation: usize, demos: Option<&DemoSet>, st
     };
     let mut ppo = Ppo::new(cfg, 22, 3, 1.0, 11).unwrap();
     let mut v = venv(suite, 4, variation);
-    let dapg = DapgConfig { lambda0: 1.0, ..DapgConfig::default() };
+    // DAPG as the pipeline runs it: λ0 = 0.1, λ1 = 0.995.
+    let dapg = DapgConfig::default();
     let mut k = 0;
     while ppo.global_step < steps {
         let ro = ppo.collect(&mut v).unwrap();
