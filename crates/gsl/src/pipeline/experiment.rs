@@ -713,7 +713,7 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
     let e = &cfg.experiment;
     let _ = writeln!(
         s,
-        "Task: {} agent, {} observation, {} faucets (suite seed {}). Per seed: one generalist ([generalist] steps {}, plateau window {}), evaluated on {} episodes per faucet in both modes; the faucets {} ({} success) are selected and every arm of that seed works on the same selection. Specialists get {} steps each; the continued generalist gets k × that. Phase 2: {} demos per faucet, then {} steps of PPO+DAPG (λ0 = {}) for {} on the first {} seed(s); its control ({}) repeats it with λ0 = 0. Seeds: {} for {}; 1 for {}.\n",
+        "Task: {} agent, {} observation, {} faucets (suite seed {}). Per seed: one generalist ([generalist] steps {}, plateau window {}), evaluated on {} episodes per faucet in both modes; the faucets {} are selected and every arm of that seed works on the same selection. Specialists get {} steps each; the continued generalist gets k × that. Phase 2: {} demos per faucet, then {} steps of PPO+DAPG (λ0 = {}) for {} on the first {} seed(s); its control ({}) repeats it with λ0 = 0. Seeds: {} for {}; 1 for {}.\n",
         cfg.task.agent.name(),
         cfg.task.obs.name(),
         cfg.suite.size,
@@ -721,14 +721,18 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         cfg.generalist.steps,
         cfg.generalist.plateau_window,
         cfg.eval.episodes,
-        match cfg.partition.selection {
-            Selection::BelowMedian => "strictly below its median",
-            Selection::LowerHalf => "in its lower half (ties at the median broken by the other mode, then suite order)",
-            Selection::All => "— all of them",
-        },
-        match cfg.eval.mode {
-            crate::training::EvalMode::Deterministic => "mean-action",
-            crate::training::EvalMode::Stochastic => "sampled",
+        {
+            let mode = match cfg.eval.mode {
+                crate::training::EvalMode::Deterministic => "mean-action",
+                crate::training::EvalMode::Stochastic => "sampled",
+            };
+            match cfg.partition.selection {
+                Selection::BelowMedian => format!("strictly below its median {mode} success"),
+                Selection::LowerHalf => format!(
+                    "in its lower half by {mode} success (ties broken by the other mode, then suite order)"
+                ),
+                Selection::All => "— all of them —".to_string(),
+            }
         },
         cfg.specialist.steps,
         cfg.demos.per_variation,

@@ -353,14 +353,14 @@ pub fn experiment_plot(path: &Path, res: &crate::pipeline::experiment::Experimen
     let arms = &res.arms;
     let n = arms.len().max(1);
     {
-        let root = BitMapBackend::new(&tmp, (160 + 90 * n as u32, 520)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, ((160 + 90 * n as u32).max(640), 560)).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption("Specialists' success on the selected faucets (95% intervals)", ("sans-serif", 20))
+            .caption("Success on the selected faucets, 95% intervals", ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(110)
             .y_label_area_size(50)
-            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.0)
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.15)
             .map_err(pe)?;
         chart
             .configure_mesh()
@@ -373,7 +373,7 @@ pub fn experiment_plot(path: &Path, res: &crate::pipeline::experiment::Experimen
                 arms.get(i as usize).map_or(String::new(), |a| a.arm.clone())
             })
             .x_label_style(("sans-serif", 12).into_font().transform(FontTransform::Rotate90))
-            .y_desc("success rate")
+            .y_desc("specialists' success rate (the continued generalist for its arms)")
             .disable_x_mesh()
             .draw()
             .map_err(pe)?;
