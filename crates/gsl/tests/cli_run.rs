@@ -244,14 +244,39 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     ok(gsl().args(["experiment", "--run-dir", p(&exp), "--quiet"]).output().unwrap());
     assert_eq!(std::fs::read_to_string(exp.join("experiment.md")).unwrap(), table);
     let copy = dir.path().join("committed");
-    std::fs::create_dir_all(&copy).unwrap();
-    for e in walk(&exp.join("results")) {
-        let rel = e.strip_prefix(exp.join("results")).unwrap();
-        std::fs::create_dir_all(copy.join(rel).parent().unwrap()).unwrap();
-        std::fs::copy(&e, copy.join(rel)).unwrap();
-    }
+    copy_tree(&exp.join("results"), &copy);
     ok(gsl().args(["experiment", "--tables-from", p(&copy)]).output().unwrap());
     assert_eq!(std::fs::read_to_string(copy.join("experiment.md")).unwrap(), table);
+    // Committed records restored into a fresh directory: every arm is done, nothing trains.
+    let restored = dir.path().join("restored");
+    copy_tree(&exp.join("results"), &restored.join("results"));
+    ok(gsl()
+        .args(["experiment", "--config", p(&cfg), "--run-dir", p(&restored), "--quiet"])
+        .output()
+        .unwrap());
+    assert_eq!(std::fs::read_to_string(restored.join("experiment.md")).unwrap(), table);
+    assert!(
+        !restored.join("seeds/seed-1/shared/phases/generalist").exists(),
+        "a finished seed trained again"
+    );
+    // Records of another config are refused.
+    let other = dir.path().join("other.toml");
+    std::fs::write(
+        &other,
+        std::fs::read_to_string(&cfg)
+            .unwrap()
+            .replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000"),
+    )
+    .unwrap();
+    let mixed = dir.path().join("mixed");
+    copy_tree(&exp.join("results"), &mixed.join("results"));
+    err(
+        gsl()
+            .args(["experiment", "--config", p(&other), "--run-dir", p(&mixed), "--quiet"])
+            .output()
+            .unwrap(),
+        &["holds the records of another config"],
+    );
     // An edited result file is refused, naming it.
     let f = copy.join("random-2/seed-1.json");
     std::fs::write(&f, std::fs::read_to_string(&f).unwrap().replace("\"seed\": 1", "\"seed\": 7")).unwrap();
@@ -260,6 +285,14 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         gsl().args(["experiment", "--tables-from", p(dir.path())]).output().unwrap(),
         &["not an experiment's results folder"],
     );
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    for e in walk(from) {
+        let rel = e.strip_prefix(from).unwrap();
+        std::fs::create_dir_all(to.join(rel).parent().unwrap()).unwrap();
+        std::fs::copy(&e, to.join(rel)).unwrap();
+    }
 }
 
 fn walk(d: &Path) -> Vec<PathBuf> {

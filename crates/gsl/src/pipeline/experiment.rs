@@ -245,7 +245,20 @@ pub fn run_experiment(
     let arms = base.arms()?;
     let results = dir.join(RESULTS_DIR);
     std::fs::create_dir_all(&results)?;
-    write_atomic(&results.join(super::CONFIG_FILE), base.to_toml().as_bytes())?;
+    // Records restored from a committed copy must come from the same experiment: the same run
+    // config in everything but the arm lists and the executor.
+    let saved = results.join(super::CONFIG_FILE);
+    if let Ok(text) = std::fs::read_to_string(&saved) {
+        let theirs = RunConfig::parse_saved(&text).with_context(|| saved.display().to_string())?;
+        if !theirs.same_run(&base) {
+            bail!(
+                "{} holds the records of another config (see {}); move them away or pick a new --run-dir",
+                results.display(),
+                saved.display()
+            );
+        }
+    }
+    write_atomic(&saved, base.to_toml().as_bytes())?;
     let e = &base.experiment;
     progress.say(&format!(
         "experiment: {} arms ({} for {} seeds, {} for the first), one generalist per seed",
