@@ -4,7 +4,7 @@
 
 use gsl_env::faucet::expert::{Expert, STYLES};
 use gsl_env::faucet::task::{AgentKind, ObsMode};
-use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TaskError, TurnFaucet};
 use gsl_env::panda::{Controller, PandaModel, ARM_DOF};
 use gsl_env::{Env, EnvError};
 use std::sync::{Arc, OnceLock};
@@ -155,15 +155,21 @@ fn bad_actions_and_settings_are_errors_naming_what_is_wrong() {
     assert!(msg.contains("faucet-0000") && msg.contains("step 1") && msg.contains("NaN"), "{msg}");
     assert!(matches!(e.step(&[0.0; 3]), Err(EnvError::ActionLength { got: 3, expected: 7 })));
     let wrong = TaskConfig { controller: Controller::PdEeDeltaPos, ..panda() };
-    let msg = wrong.validate().unwrap_err();
+    let msg = wrong.validate().unwrap_err().to_string();
     assert!(msg.contains("pd_ee_delta_pose") && msg.contains("pd_joint_delta_pos"), "{msg}");
     let msg = env(wrong).reset(0, 0).unwrap_err().to_string();
     assert!(msg.contains("does not drive agent 'panda'"), "{msg}");
     let wrong =
         TaskConfig { controller: Controller::PdJointDeltaPos, ..TaskConfig::for_agent(AgentKind::Fingertip) };
-    assert!(wrong.validate().unwrap_err().contains("valid: pd_ee_delta_pos"));
+    assert!(wrong.validate().unwrap_err().to_string().contains("valid: pd_ee_delta_pos"));
     let bad = TaskConfig { substeps: 0, ..panda() };
-    assert!(bad.validate().unwrap_err().contains("substeps"));
+    // Typed: the key and its value, for a caller to act on.
+    assert!(
+        matches!(bad.validate(), Err(TaskError::Value { key: "substeps", ref value, .. }) if value == "0"),
+        "{:?}",
+        bad.validate()
+    );
+    assert_eq!(bad.validate().unwrap_err().to_string(), "substeps = 0 must be between 1 and 1000");
 }
 
 /// One episode of `expert` from `reset(seed, v)`: the rewards and whether it succeeded.

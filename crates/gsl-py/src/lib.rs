@@ -33,11 +33,14 @@ fn load_suite(
     let suite = match objects {
         Some(dir) => {
             FaucetSuite::from_dir_with(std::path::Path::new(dir), objects_meta.map(std::path::Path::new))
+                .map_err(value_error)
         }
-        None if objects_meta.is_some() => Err("objects_meta needs objects (a folder of objects)".to_string()),
-        None => FaucetSuite::builtin(suite_size, suite_seed),
+        None if objects_meta.is_some() => {
+            Err(value_error("objects_meta needs objects (a folder of objects)"))
+        }
+        None => FaucetSuite::builtin(suite_size, suite_seed).map_err(value_error),
     };
-    suite.map(Arc::new).map_err(value_error)
+    suite.map(Arc::new)
 }
 
 fn spec_dict<'py>(py: Python<'py>, task: &TaskConfig, suite: &FaucetSuite) -> PyResult<Bound<'py, PyDict>> {

@@ -1,5 +1,6 @@
 //! The TurnFaucet suite: procedural faucets, their URDF + OBJ form, and the task on rapier3d.
 
+pub mod error;
 pub mod generator;
 pub mod mesh;
 pub mod spec;
@@ -51,6 +52,7 @@ pub fn bounds(obj: &ArticulatedObject) -> (Vector, Vector) {
 
 pub mod sim;
 pub mod task;
+pub use error::{SuiteError, TaskError};
 pub use task::{FaucetSuite, TaskConfig, TurnFaucet, Variation};
 pub mod expert;
 pub mod urdf;

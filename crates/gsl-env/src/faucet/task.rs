@@ -2,6 +2,7 @@
 //! TurnFaucet-v0 poses it (a Panda arm, its 40-float state observation, its episode and dense
 //! reward), or with a floating fingertip and privileged observations as a cheap variant.
 
+use super::error::{SuiteError, TaskError};
 use super::generator::{self, FaucetInfo};
 use super::sim::{EffectorParams, ObjectPlan, Scene};
 use super::spec::ArticulatedObject;
@@ -57,10 +58,15 @@ pub const LOADED_SIZE: f32 = 0.3;
 pub const GROUND_CLEARANCE: f32 = 0.01;
 
 impl Variation {
-    pub fn new(id: String, info: Option<FaucetInfo>, object: ArticulatedObject) -> Result<Variation, String> {
-        let plan = ObjectPlan::new(&object)?;
+    pub fn new(
+        id: String,
+        info: Option<FaucetInfo>,
+        object: ArticulatedObject,
+    ) -> Result<Variation, SuiteError> {
+        let plan =
+            ObjectPlan::new(&object).map_err(|message| SuiteError::Object { id: id.clone(), message })?;
         if plan.switches.is_empty() {
-            return Err(format!("{id}: no switch joint to turn"));
+            return Err(SuiteError::NoSwitch { id });
         }
         let handles = plan.switches.iter().map(|&j| handle_geometry(&plan, j)).collect();
         Ok(Variation { id, info, object: Arc::new(object), plan: Arc::new(plan), handles, source: None })
@@ -99,25 +105,22 @@ pub struct FaucetSuite {
 
 impl FaucetSuite {
     /// The procedural suite (`count` faucets from `seed`; the default is 60 from seed 0).
-    pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, String> {
+    pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, SuiteError> {
         if count == 0 || count > generator::MAX_SUITE_SIZE {
-            return Err(format!(
-                "a generated suite has between 1 and {} faucets, not {count}",
-                generator::MAX_SUITE_SIZE
-            ));
+            return Err(SuiteError::Size { count, max: generator::MAX_SUITE_SIZE });
         }
         let variations = (0..count)
             .map(|i| {
                 let (info, generated) = generator::generate(i, count, seed);
                 // Run on exactly what `gsl env export` writes, through the same loader.
-                let obj = super::urdf::through_files(&generated).map_err(|e| e.to_string())?;
+                let obj = super::urdf::through_files(&generated)?;
                 Variation::new(info.id.clone(), Some(info), obj)
             })
             .collect::<Result<_, _>>()?;
         Ok(FaucetSuite { variations })
     }
     /// Every object folder under `dir` (sorted by name), each in the URDF layout.
-    pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, String> {
+    pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, SuiteError> {
         FaucetSuite::from_dir_with(dir, None)
     }
 
@@ -127,15 +130,16 @@ impl FaucetSuite {
     pub fn from_dir_with(
         dir: &std::path::Path,
         meta_file: Option<&std::path::Path>,
-    ) -> Result<FaucetSuite, String> {
+    ) -> Result<FaucetSuite, SuiteError> {
         use super::urdf::{self, ObjectMeta};
+        let folder =
+            |path: &std::path::Path, message: String| SuiteError::Folder { path: path.to_owned(), message };
         let meta: Option<BTreeMap<String, ObjectMeta>> = match meta_file {
             None => None,
             Some(f) => {
-                let text =
-                    std::fs::read_to_string(f).map_err(|e| format!("{}: cannot read: {e}", f.display()))?;
+                let text = std::fs::read_to_string(f).map_err(|e| folder(f, format!("cannot read: {e}")))?;
                 Some(serde_json::from_str(&text).map_err(|e| {
-                    format!("{}: not a metadata file ({{\"<object id>\": {{\"scale\": .., \"offset\": [..], \"semantics\": [..]}}}}): {e}", f.display())
+                    folder(f, format!("not a metadata file ({{\"<object id>\": {{\"scale\": .., \"offset\": [..], \"semantics\": [..]}}}}): {e}"))
                 })?)
             }
         };
@@ -147,22 +151,23 @@ impl FaucetSuite {
                     .map(String::as_str)
                     .collect();
                 if !missing.is_empty() {
-                    return Err(format!(
-                        "{}: {} of the {} objects in {} have no folder with a {} or {} here: {}",
-                        dir.display(),
-                        missing.len(),
-                        m.len(),
-                        meta_file.expect("meta").display(),
-                        urdf::CVX_URDF_FILE,
-                        urdf::URDF_FILE,
-                        missing.join(", ")
+                    return Err(folder(
+                        dir,
+                        format!(
+                            "{} of the {} objects in {} have no folder with a {} or {} here: {}",
+                            missing.len(),
+                            m.len(),
+                            meta_file.expect("meta").display(),
+                            urdf::CVX_URDF_FILE,
+                            urdf::URDF_FILE,
+                            missing.join(", ")
+                        ),
                     ));
                 }
                 m.keys().map(|id| dir.join(id)).collect()
             }
             None => {
-                let entries =
-                    std::fs::read_dir(dir).map_err(|e| format!("{}: cannot read: {e}", dir.display()))?;
+                let entries = std::fs::read_dir(dir).map_err(|e| folder(dir, format!("cannot read: {e}")))?;
                 let mut f: Vec<std::path::PathBuf> = entries
                     .filter_map(|e| e.ok().map(|e| e.path()))
                     .filter(|p| urdf::urdf_path(p).is_some())
@@ -172,11 +177,9 @@ impl FaucetSuite {
             }
         };
         if folders.is_empty() {
-            return Err(format!(
-                "{}: no object folders (each needs a {} or {})",
-                dir.display(),
-                urdf::CVX_URDF_FILE,
-                urdf::URDF_FILE
+            return Err(folder(
+                dir,
+                format!("no object folders (each needs a {} or {})", urdf::CVX_URDF_FILE, urdf::URDF_FILE),
             ));
         }
         let variations = folders
@@ -184,7 +187,7 @@ impl FaucetSuite {
             .map(|f| {
                 let id = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 let m = meta.as_ref().and_then(|m| m.get(&id));
-                let (mut obj, report) = urdf::load_with(f, m).map_err(|e| e.to_string())?;
+                let (mut obj, report) = urdf::load_with(f, m)?;
                 let info: Option<FaucetInfo> = std::fs::read_to_string(f.join("info.json"))
                     .ok()
                     .and_then(|t| serde_json::from_str(&t).ok());
@@ -194,16 +197,13 @@ impl FaucetSuite {
                     (None, None) => {
                         let extent = super::generator::rest_extent(&obj);
                         if !(extent.is_finite() && extent > 0.0) {
-                            return Err(format!(
-                                "{}: the object has no extent to scale ({extent} m)",
-                                f.display()
-                            ));
+                            return Err(folder(f, format!("the object has no extent to scale ({extent} m)")));
                         }
                         (LOADED_SIZE / extent, "0.3 m rule")
                     }
                 };
                 if !(scale.is_finite() && scale > 0.0) {
-                    return Err(format!("{}: scale {scale} must be a positive number", f.display()));
+                    return Err(folder(f, format!("scale {scale} must be a positive number")));
                 }
                 let mut lift = 0.0;
                 if scale_from != "gsl export" {
@@ -224,7 +224,7 @@ impl FaucetSuite {
                 });
                 Ok(v)
             })
-            .collect::<Result<_, String>>()?;
+            .collect::<Result<_, SuiteError>>()?;
         Ok(FaucetSuite { variations })
     }
 
@@ -378,20 +378,24 @@ impl TaskConfig {
     }
 
     /// The agent, observation and controller fit together, and the numbers make sense.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), TaskError> {
         let valid: &[Controller] = match self.agent {
             AgentKind::Panda => &[Controller::PdEeDeltaPose, Controller::PdJointDeltaPos],
             AgentKind::Fingertip => &[Controller::PdEeDeltaPos],
         };
         if !valid.contains(&self.controller) {
             let names: Vec<&str> = valid.iter().map(|c| c.name()).collect();
-            return Err(format!(
-                "controller '{}' does not drive agent '{}' (valid: {})",
-                self.controller.name(),
-                self.agent.name(),
-                names.join(", ")
-            ));
+            return Err(TaskError::Controller {
+                controller: self.controller.name().into(),
+                agent: self.agent.name().into(),
+                valid: names.join(", "),
+            });
         }
+        let bad = |key: &'static str, value: &dyn std::fmt::Display, rule: &str| TaskError::Value {
+            key,
+            value: value.to_string(),
+            rule: rule.to_string(),
+        };
         let finite = [
             ("control_hz", self.control_hz),
             ("action_scale", self.action_scale),
@@ -403,31 +407,32 @@ impl TaskConfig {
             ("target_fraction", self.target_fraction),
         ];
         if let Some((k, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(format!("{k} = {v} is not a finite number"));
+            return Err(bad(k, v, "is not a finite number"));
         }
         if let Some((k, v)) = finite[1..].iter().find(|(k, v)| *k != "object_yaw" && *v < 0.0) {
-            return Err(format!("{k} = {v} must not be negative"));
+            return Err(bad(k, v, "must not be negative"));
         }
         if self.control_hz <= 0.0 {
-            return Err(format!("control_hz = {} must be positive", self.control_hz));
+            return Err(bad("control_hz", &self.control_hz, "must be positive"));
         }
         if self.substeps == 0 || self.substeps > 1000 {
-            return Err(format!("substeps = {} must be between 1 and 1000", self.substeps));
+            return Err(bad("substeps", &self.substeps, "must be between 1 and 1000"));
         }
         if self.max_steps == 0 || self.max_steps > 1_000_000 {
-            return Err(format!("max_steps = {} must be between 1 and 1,000,000", self.max_steps));
+            return Err(bad("max_steps", &self.max_steps, "must be between 1 and 1,000,000"));
         }
         if !(self.target_fraction > 0.0 && self.target_fraction <= 1.0) {
-            return Err(format!(
-                "target_fraction = {} must lie in (0, 1]: the share of the joint's range to turn",
-                self.target_fraction
+            return Err(bad(
+                "target_fraction",
+                &self.target_fraction,
+                "must lie in (0, 1]: the share of the joint's range to turn",
             ));
         }
         if self.control_hz > 10_000.0 {
-            return Err(format!("control_hz = {} must be at most 10,000", self.control_hz));
+            return Err(bad("control_hz", &self.control_hz, "must be at most 10,000"));
         }
         if self.effector_start.iter().any(|v| !v.is_finite()) {
-            return Err(format!("effector_start = {:?} is not finite", self.effector_start));
+            return Err(bad("effector_start", &format!("{:?}", self.effector_start), "is not finite"));
         }
         Ok(())
     }
@@ -439,14 +444,20 @@ impl TaskConfig {
     /// The config for `keys` (`[task]` keys as JSON values): an `agent` among them picks that
     /// agent's defaults, the other keys go over them, and the result is validated. An unknown key
     /// or a wrong type is an error naming it.
-    pub fn with_overrides(keys: &serde_json::Map<String, serde_json::Value>) -> Result<TaskConfig, String> {
+    pub fn with_overrides(
+        keys: &serde_json::Map<String, serde_json::Value>,
+    ) -> Result<TaskConfig, TaskError> {
         let agent = match keys.get("agent") {
             None => AgentKind::default(),
             Some(v) => {
-                let name = v.as_str().ok_or_else(|| format!("agent = {v} is not a string"))?;
+                let name = v.as_str().ok_or_else(|| TaskError::Value {
+                    key: "agent",
+                    value: v.to_string(),
+                    rule: "is not a string".into(),
+                })?;
                 AgentKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
                     let valid: Vec<&str> = AgentKind::ALL.iter().map(|k| k.name()).collect();
-                    format!("unknown agent '{name}' (valid: {})", valid.join(", "))
+                    TaskError::UnknownAgent { name: name.into(), valid: valid.join(", ") }
                 })?
             }
         };
@@ -455,7 +466,7 @@ impl TaskConfig {
         for (k, v) in keys {
             map.insert(k.clone(), v.clone());
         }
-        let cfg: TaskConfig = serde_json::from_value(value).map_err(|e| e.to_string())?;
+        let cfg: TaskConfig = serde_json::from_value(value).map_err(|e| TaskError::Keys(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }

@@ -1,0 +1,35 @@
+//! What can be wrong with a suite of objects or a task config, as typed errors that name the
+//! file, object, key or value (the CLI prints them as one line).
+
+use super::urdf::LoadError;
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SuiteError {
+    #[error("a generated suite has between 1 and {max} faucets, not {count}")]
+    Size { count: usize, max: usize },
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error("{id}: no switch joint to turn")]
+    NoSwitch { id: String },
+    /// The object loaded but cannot be simulated as it is.
+    #[error("{id}: {message}")]
+    Object { id: String, message: String },
+    /// A folder of objects or its metadata file.
+    #[error("{}: {message}", path.display())]
+    Folder { path: PathBuf, message: String },
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TaskError {
+    #[error("controller '{controller}' does not drive agent '{agent}' (valid: {valid})")]
+    Controller { controller: String, agent: String, valid: String },
+    #[error("unknown agent '{name}' (valid: {valid})")]
+    UnknownAgent { name: String, valid: String },
+    /// A `[task]` key with a value outside its range; `rule` says what it must be.
+    #[error("{key} = {value} {rule}")]
+    Value { key: &'static str, value: String, rule: String },
+    /// A key that does not exist or a value of the wrong type.
+    #[error("{0}")]
+    Keys(String),
+}
