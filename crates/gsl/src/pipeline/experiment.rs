@@ -635,6 +635,13 @@ pub fn summarise(
             Stage::Specialists,
             paper(0.827 - 0.834),
         ),
+        (
+            format!("random-{} − random-{k}", 2 * k),
+            rnd2.clone(),
+            rnd.clone(),
+            Stage::Specialists,
+            paper(0.834 - 0.756),
+        ),
         ("balanced − vanilla k-means".into(), pcd.clone(), format!("kmeans-{k}"), Stage::Specialists, None),
         (
             "balanced-optimal − balanced-greedy".into(),
