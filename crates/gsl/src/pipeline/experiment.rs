@@ -553,8 +553,9 @@ enum Stage {
     Finetuned,
 }
 
-/// The interval seed of a named estimate: every table cell has its own resampling stream,
-/// and rebuilding the tables gives the same numbers.
+/// The interval seed of a named estimate, so rebuilding the tables gives the same numbers. An
+/// arm's intervals are seeded by stage, mode and statistic only (common random numbers across
+/// arms: the same cells give the same interval); a difference by its name.
 fn interval_seed(name: &str) -> u64 {
     super::config::stream_seed(0x5EED, name)
 }
@@ -593,9 +594,8 @@ pub fn summarise(
     let mut arms = Vec::new();
     for name in arm_names(cfg, &records) {
         let rs = of(&name);
-        let iv = |stage, det, stat| {
-            interval(&cells(&rs, stage, det), stat, &format!("{name}/{stage:?}/{det}/{stat:?}"))
-        };
+        let iv =
+            |stage, det, stat| interval(&cells(&rs, stage, det), stat, &format!("{stage:?}/{det}/{stat:?}"));
         arms.push(ArmSummary {
             arm: name.clone(),
             seeds: rs.len(),
