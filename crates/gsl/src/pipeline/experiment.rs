@@ -336,7 +336,7 @@ fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> R
 
 /// Steps a finished training phase ran (its metrics' last row).
 fn trained_steps(phase: &Path) -> Result<u64> {
-    let path = phase.join("metrics.csv");
+    let path = phase.join(crate::training::METRICS_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     Ok(crate::training::metrics_rows(&text)
         .iter()
