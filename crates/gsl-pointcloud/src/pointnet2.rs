@@ -32,12 +32,127 @@ struct ConvBn {
     shift: Vec<f32>,
 }
 
-#[derive(Debug, Clone)]
-pub struct SetAbstraction {
-    /// `None`: group all points into one.
+/// A 1×1 convolution over rows, borrowed from wherever its parameters live (a loaded network's
+/// folded batch norm, or pre-training's flat parameter vector): y = relu(scale ⊙ (X Wᵀ) + shift),
+/// no scale meaning 1. The one layer forward of inference and pre-training.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Conv<'a> {
+    pub inp: usize,
+    pub out: usize,
+    /// [out × inp]
+    pub w: &'a [f32],
+    pub scale: Option<&'a [f32]>,
+    pub shift: &'a [f32],
+}
+
+impl Conv<'_> {
+    /// rows [n × inp] → [n × out].
+    pub fn forward(&self, rows: &[f32], n: usize) -> Vec<f32> {
+        let mut y = vec![0.0; n * self.out];
+        // X [n × inp] (row-major) times Wᵀ [inp × out], read from W [out × inp].
+        gsl_nn::kernels::gemm_strided(
+            n,
+            self.inp,
+            self.out,
+            rows,
+            (self.inp, 1),
+            self.w,
+            (1, self.inp),
+            0.0,
+            &mut y,
+        );
+        for row in y.chunks_exact_mut(self.out) {
+            match self.scale {
+                Some(scale) => {
+                    for ((v, s), t) in row.iter_mut().zip(scale).zip(self.shift) {
+                        *v = (*v * s + t).max(0.0);
+                    }
+                }
+                None => row.iter_mut().zip(self.shift).for_each(|(v, t)| *v = (*v + t).max(0.0)),
+            }
+        }
+        y
+    }
+}
+
+/// Where a set-abstraction layer draws its groups.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sampling {
+    /// Centres by farthest-point sampling; `None` groups all points into one, centred at the
+    /// origin (so group-all keeps absolute coordinates).
     pub npoint: Option<usize>,
     pub radius: f32,
+    /// Neighbours per centre (ball query, index order, padded with the first).
     pub nsample: usize,
+}
+
+/// What one set-abstraction layer computed: the centres, each centre's neighbours, the rows
+/// its shared MLP read, and the max-pooled features with the row each maximum came from (the
+/// route of max-pool's gradient).
+pub(crate) struct SaOutput {
+    pub centres: Vec<Point>,
+    pub groups: Vec<Vec<usize>>,
+    pub rows_per_centre: usize,
+    /// [centres × out]
+    pub pooled: Vec<f32>,
+    /// [centres × out]: the row (of all centres' rows) of each maximum.
+    pub argmax: Vec<usize>,
+}
+
+/// One set-abstraction layer, shared by inference and pre-training: group the points (each row
+/// the neighbour's offset from its centre, then its features [N × C] if any), run the shared
+/// MLP over every row (`mlp`: rows [n × (3 + C)] and n → activations [n × out]; pre-training's
+/// keeps its intermediate activations), and max-pool each centre's rows.
+pub(crate) fn set_abstraction(
+    sampling: Sampling,
+    xyz: &[Point],
+    feats: Option<(&[f32], usize)>,
+    mlp: impl FnOnce(Vec<f32>, usize) -> Vec<f32>,
+) -> SaOutput {
+    let (centres, groups): (Vec<Point>, Vec<Vec<usize>>) = match sampling.npoint {
+        Some(m) => {
+            let idx = farthest_point_sample(xyz, m);
+            let centres: Vec<Point> = idx.iter().map(|&i| xyz[i]).collect();
+            let groups = ball_query(xyz, &centres, sampling.radius, sampling.nsample);
+            (centres, groups)
+        }
+        None => (vec![[0.0; 3]], vec![(0..xyz.len()).collect()]),
+    };
+    let k = groups[0].len();
+    let width = 3 + feats.map_or(0, |f| f.1);
+    let mut rows = Vec::with_capacity(centres.len() * k * width);
+    for (centre, g) in centres.iter().zip(&groups) {
+        for &j in g {
+            let p = xyz[j];
+            rows.extend_from_slice(&[p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]]);
+            if let Some((f, c)) = feats {
+                rows.extend_from_slice(&f[j * c..(j + 1) * c]);
+            }
+        }
+    }
+    let n = centres.len() * k;
+    let acts = mlp(rows, n);
+    let out = acts.len() / n.max(1);
+    let mut pooled = vec![f32::NEG_INFINITY; centres.len() * out];
+    let mut argmax = vec![0usize; centres.len() * out];
+    for (s, chunk) in acts.chunks_exact(k * out).enumerate() {
+        let (best, arg) = (&mut pooled[s * out..(s + 1) * out], &mut argmax[s * out..(s + 1) * out]);
+        arg.fill(s * k);
+        for (r, row) in chunk.chunks_exact(out).enumerate() {
+            for ch in 0..out {
+                if row[ch] > best[ch] {
+                    best[ch] = row[ch];
+                    arg[ch] = s * k + r;
+                }
+            }
+        }
+    }
+    SaOutput { centres, groups, rows_per_centre: k, pooled, argmax }
+}
+
+#[derive(Debug, Clone)]
+pub struct SetAbstraction {
+    pub sampling: Sampling,
     layers: Vec<ConvBn>,
 }
 
@@ -65,61 +180,18 @@ pub const SSG: [(Option<usize>, f32, usize); 3] =
     [(Some(512), 0.2, 32), (Some(128), 0.4, 64), (None, 0.0, 0)];
 
 impl ConvBn {
-    /// rows [n × inp] → [n × out], in place of `out_buf`.
-    fn forward(&self, rows: &[f32], n: usize, out_buf: &mut Vec<f32>) {
-        out_buf.clear();
-        out_buf.resize(n * self.out, 0.0);
-        // X [n × inp] (row-major) times Wᵀ [inp × out], read from W [out × inp].
-        crate::pretrain::gemm(n, self.inp, self.out, rows, self.inp, 1, &self.w, 1, self.inp, 0.0, out_buf);
-        for row in out_buf.chunks_exact_mut(self.out) {
-            for ((v, s), t) in row.iter_mut().zip(&self.scale).zip(&self.shift) {
-                *v = (*v * s + t).max(0.0);
-            }
-        }
+    fn conv(&self) -> Conv<'_> {
+        Conv { inp: self.inp, out: self.out, w: &self.w, scale: Some(&self.scale), shift: &self.shift }
     }
 }
 
 impl SetAbstraction {
     /// (centres, features [S × out]) from points and their features ([N × C], or none).
     fn forward(&self, xyz: &[Point], feats: Option<(&[f32], usize)>) -> (Vec<Point>, Vec<f32>) {
-        let c = feats.map_or(0, |f| f.1);
-        let (centres, groups): (Vec<Point>, Vec<Vec<usize>>) = match self.npoint {
-            Some(m) => {
-                let idx = farthest_point_sample(xyz, m);
-                let centres: Vec<Point> = idx.iter().map(|&i| xyz[i]).collect();
-                let groups = ball_query(xyz, &centres, self.radius, self.nsample);
-                (centres, groups)
-            }
-            None => (vec![[0.0; 3]], vec![(0..xyz.len()).collect()]),
-        };
-        let k = groups[0].len();
-        let width = 3 + c;
-        let mut rows = Vec::with_capacity(centres.len() * k * width);
-        for (centre, g) in centres.iter().zip(&groups) {
-            for &j in g {
-                let p = xyz[j];
-                // Group-all keeps absolute coordinates (its centre is the origin).
-                rows.extend_from_slice(&[p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]]);
-                if let Some((f, c)) = feats {
-                    rows.extend_from_slice(&f[j * c..(j + 1) * c]);
-                }
-            }
-        }
-        let n = centres.len() * k;
-        let (mut a, mut b) = (rows, Vec::new());
-        for layer in &self.layers {
-            layer.forward(&a, n, &mut b);
-            std::mem::swap(&mut a, &mut b);
-        }
-        let out = self.layers.last().map_or(width, |l| l.out);
-        let mut pooled = vec![f32::NEG_INFINITY; centres.len() * out];
-        for (s, chunk) in a.chunks_exact(k * out).enumerate() {
-            let dst = &mut pooled[s * out..(s + 1) * out];
-            for row in chunk.chunks_exact(out) {
-                dst.iter_mut().zip(row).for_each(|(d, v)| *d = d.max(*v));
-            }
-        }
-        (centres, pooled)
+        let out = set_abstraction(self.sampling, xyz, feats, |rows, n| {
+            self.layers.iter().fold(rows, |x, layer| layer.conv().forward(&x, n))
+        });
+        (out.centres, out.pooled)
     }
 
     pub fn out_channels(&self) -> usize {
@@ -219,7 +291,7 @@ impl PointNet2 {
                 last = out;
             }
             in_ch = last + 3;
-            sa.push(SetAbstraction { npoint, radius, nsample, layers });
+            sa.push(SetAbstraction { sampling: Sampling { npoint, radius, nsample }, layers });
         }
         let input_points =
             meta.get("input_points").and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_INPUT_POINTS);
@@ -228,7 +300,7 @@ impl PointNet2 {
 
     /// Fewest input points the first layer can sample from.
     pub fn min_points(&self) -> usize {
-        self.sa.first().and_then(|s| s.npoint).unwrap_or(1)
+        self.sa.first().and_then(|s| s.sampling.npoint).unwrap_or(1)
     }
 
     /// The global feature of one cloud (already normalised to the unit sphere).

@@ -5,8 +5,11 @@
 //! from). Batch normalisation is not trained: the exported BN tensors are the identity, so the
 //! weights load through the same path as converted PyTorch ones.
 
-use crate::cloud::{ball_query, farthest_point_sample, Point};
+use crate::cloud::Point;
 use crate::corpus::{self, CLASSES};
+use crate::pointnet2::{set_abstraction, Conv, Sampling};
+use gsl_nn::kernels::gemm_strided;
+use gsl_nn::Adam;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -52,6 +55,15 @@ impl Default for PretrainConfig {
     }
 }
 
+impl PretrainConfig {
+    /// Set-abstraction layer `k`'s sampling (npoint 0 in the config, and in the weights'
+    /// metadata, is group-all).
+    pub fn sampling(&self, k: usize) -> Sampling {
+        let (npoint, radius, nsample, _) = &self.sa[k];
+        Sampling { npoint: (*npoint > 0).then_some(*npoint), radius: *radius, nsample: *nsample }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Dense {
     w: usize, // offset of [out × in]
@@ -69,51 +81,29 @@ pub struct Net {
     pub params: Vec<f32>,
 }
 
-/// C [m × n] = A·B + beta·C with explicit strides (row-major C); shared by inference and training.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn gemm(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    ars: usize,
-    acs: usize,
-    b: &[f32],
-    brs: usize,
-    bcs: usize,
-    beta: f32,
-    c: &mut [f32],
-) {
-    // SAFETY: callers pass slices that hold the described matrices.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            ars as isize,
-            acs as isize,
-            b.as_ptr(),
-            brs as isize,
-            bcs as isize,
-            beta,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
+impl Dense {
+    /// The layer as PointNet++'s 1×1 convolution (batch norm untrained, so no scale): the
+    /// forward inference runs.
+    fn conv<'a>(&self, p: &'a [f32]) -> Conv<'a> {
+        Conv {
+            inp: self.inp,
+            out: self.out,
+            w: &p[self.w..self.w + self.out * self.inp],
+            scale: None,
+            shift: &p[self.b..self.b + self.out],
+        }
     }
 }
 
-/// X [n × in] → relu?(X Wᵀ + b) [n × out].
+/// X [n × in] → relu?(X Wᵀ + b) [n × out]: the classifier head's layers (the last without relu).
 fn dense_forward(p: &[f32], d: Dense, x: &[f32], n: usize, relu: bool) -> Vec<f32> {
-    let mut z = Vec::with_capacity(n * d.out);
-    for _ in 0..n {
-        z.extend_from_slice(&p[d.b..d.b + d.out]);
-    }
-    gemm(n, d.inp, d.out, x, d.inp, 1, &p[d.w..d.w + d.out * d.inp], 1, d.inp, 1.0, &mut z);
     if relu {
-        z.iter_mut().for_each(|v| *v = v.max(0.0));
+        return d.conv(p).forward(x, n);
+    }
+    let mut z = vec![0.0; n * d.out];
+    gemm_strided(n, d.inp, d.out, x, (d.inp, 1), &p[d.w..d.w + d.out * d.inp], (1, d.inp), 0.0, &mut z);
+    for row in z.chunks_exact_mut(d.out) {
+        row.iter_mut().zip(&p[d.b..d.b + d.out]).for_each(|(v, b)| *v += b);
     }
     z
 }
@@ -129,7 +119,7 @@ fn dense_backward(
     need_dx: bool,
 ) -> Vec<f32> {
     // dW [out × in] += dYᵀ X
-    gemm(d.out, n, d.inp, dy, 1, d.out, x, d.inp, 1, 1.0, &mut g[d.w..d.w + d.out * d.inp]);
+    gemm_strided(d.out, n, d.inp, dy, (1, d.out), x, (d.inp, 1), 1.0, &mut g[d.w..d.w + d.out * d.inp]);
     for row in dy.chunks_exact(d.out) {
         g[d.b..d.b + d.out].iter_mut().zip(row).for_each(|(a, b)| *a += b);
     }
@@ -137,7 +127,7 @@ fn dense_backward(
         return Vec::new();
     }
     let mut dx = vec![0.0; n * d.inp];
-    gemm(n, d.out, d.inp, dy, d.out, 1, &p[d.w..d.w + d.out * d.inp], d.inp, 1, 0.0, &mut dx);
+    gemm_strided(n, d.out, d.inp, dy, (d.out, 1), &p[d.w..d.w + d.out * d.inp], (d.inp, 1), 0.0, &mut dx);
     dx
 }
 
@@ -190,52 +180,23 @@ impl Net {
     }
 
     fn sa_forward(&self, k: usize, xyz: &[Point], feats: Option<(&[f32], usize)>) -> (SaCache, Vec<f32>) {
-        let (npoint, radius, nsample, _) = &self.cfg.sa[k];
-        let (centres, groups) = if *npoint == 0 {
-            (vec![[0.0; 3]], vec![(0..xyz.len()).collect::<Vec<_>>()])
-        } else {
-            let idx = farthest_point_sample(xyz, *npoint);
-            let c: Vec<Point> = idx.iter().map(|&i| xyz[i]).collect();
-            let g = ball_query(xyz, &c, *radius, *nsample);
-            (c, g)
+        let mut acts = Vec::new();
+        let out = set_abstraction(self.cfg.sampling(k), xyz, feats, |rows, n| {
+            acts.push(rows);
+            for d in &self.sa[k] {
+                let next = d.conv(&self.params).forward(acts.last().unwrap(), n);
+                acts.push(next);
+            }
+            acts.last().unwrap().clone()
+        });
+        let cache = SaCache {
+            groups: out.groups,
+            acts,
+            argmax: out.argmax,
+            centres: out.centres,
+            rows_per_centre: out.rows_per_centre,
         };
-        let kk = groups[0].len();
-        let c = feats.map_or(0, |f| f.1);
-        let mut rows = Vec::with_capacity(centres.len() * kk * (3 + c));
-        for (ce, g) in centres.iter().zip(&groups) {
-            for &j in g {
-                let p = xyz[j];
-                rows.extend_from_slice(&[p[0] - ce[0], p[1] - ce[1], p[2] - ce[2]]);
-                if let Some((f, c)) = feats {
-                    rows.extend_from_slice(&f[j * c..(j + 1) * c]);
-                }
-            }
-        }
-        let n = centres.len() * kk;
-        let mut acts = vec![rows];
-        for &d in &self.sa[k] {
-            let next = dense_forward(&self.params, d, acts.last().unwrap(), n, true);
-            acts.push(next);
-        }
-        let out = self.sa[k].last().unwrap().out;
-        let last = acts.last().unwrap();
-        let mut pooled = vec![0.0f32; centres.len() * out];
-        let mut argmax = vec![0usize; centres.len() * out];
-        for s in 0..centres.len() {
-            for ch in 0..out {
-                let (mut best, mut bi) = (f32::NEG_INFINITY, s * kk);
-                for r in s * kk..(s + 1) * kk {
-                    let v = last[r * out + ch];
-                    if v > best {
-                        best = v;
-                        bi = r;
-                    }
-                }
-                pooled[s * out + ch] = best;
-                argmax[s * out + ch] = bi;
-            }
-        }
-        (SaCache { groups, acts, argmax, centres, rows_per_centre: kk }, pooled)
+        (cache, out.pooled)
     }
 
     /// Encoder forward (no caches kept): the global feature.
@@ -366,8 +327,8 @@ pub fn holdout_seed(seed: u64) -> u64 {
 pub fn train(cfg: PretrainConfig, mut progress: impl FnMut(usize, f32, f32)) -> Net {
     let mut net = Net::new(cfg.clone());
     let np = net.params.len();
-    let (mut m, mut v) = (vec![0.0f32; np], vec![0.0f32; np]);
-    let (b1, b2, eps) = (0.9f32, 0.999f32, 1e-8f32);
+    // PyTorch's Adam defaults (eps 1e-8), not PPO's 1e-5.
+    let mut adam = Adam::with_eps(np, 1e-8);
     let (mut run_loss, mut run_acc) = (0.0f32, 0.0f32);
     for step in 0..cfg.steps {
         let grads: Vec<(Vec<f32>, f32, bool)> = (0..cfg.batch)
@@ -389,12 +350,7 @@ pub fn train(cfg: PretrainConfig, mut progress: impl FnMut(usize, f32, f32)) -> 
         // Cosine-decayed learning rate.
         let lr =
             cfg.learning_rate * 0.5 * (1.0 + (std::f32::consts::PI * step as f32 / cfg.steps as f32).cos());
-        let t = (step + 1) as i32;
-        for i in 0..np {
-            m[i] = b1 * m[i] + (1.0 - b1) * g[i];
-            v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
-            net.params[i] -= lr * (m[i] / (1.0 - b1.powi(t))) / ((v[i] / (1.0 - b2.powi(t))).sqrt() + eps);
-        }
+        adam.step(&mut net.params, &g, lr);
         run_loss = if step == 0 { loss } else { 0.95 * run_loss + 0.05 * loss };
         run_acc = if step == 0 { acc } else { 0.95 * run_acc + 0.05 * acc };
         if (step + 1) % 50 == 0 || step + 1 == cfg.steps {

@@ -57,7 +57,7 @@ fn a_short_run_learns_above_chance() {
 }
 
 #[test]
-fn saved_weights_load_for_inference_and_give_the_same_features() {
+fn saved_weights_load_for_inference_and_give_the_same_features_bit_for_bit() {
     use gsl_pointcloud::pointnet2::PointNet2;
     use gsl_pointcloud::pretrain::save;
     let net = train(PretrainConfig { steps: 3, ..tiny() }, |_, _, _| {});
@@ -71,10 +71,9 @@ fn saved_weights_load_for_inference_and_give_the_same_features() {
     let (_, pts) = corpus::sample(7, 32, 3);
     let a = net.encode(&pts);
     let b = inference.encode(&pts).unwrap();
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(&b) {
-        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
-    }
+    // One set-abstraction forward and one layer forward serve both (the saved batch norm is the
+    // identity, so the folded scale is exactly 1): the features agree bit for bit.
+    assert_eq!(a, b);
 }
 
 /// The weights that ship in `weights/`: reload them and recompute the held-out accuracy their

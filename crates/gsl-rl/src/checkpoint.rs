@@ -4,10 +4,10 @@
 //! leaves the old or the new one. `checkpoint.json` beside it is a readable copy of the
 //! bookkeeping, written after; loading never depends on it.
 
-use crate::adam::Adam;
 use crate::agent::Agent;
 use crate::normalizer::RunningNorm;
 use crate::ppo::{Ppo, PpoConfig};
+use gsl_nn::Adam;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use serde::{Deserialize, Serialize};

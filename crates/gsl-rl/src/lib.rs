@@ -1,11 +1,9 @@
 //! Reinforcement learning for GSL: PPO (the generalist and the specialists) and PPO+DAPG (the
-//! fine-tune from demonstrations), on a hand-written MLP.
+//! fine-tune from demonstrations), on a hand-written MLP (its kernels and Adam are `gsl-nn`'s).
 
-pub mod adam;
 pub mod agent;
 pub mod checkpoint;
 pub mod dapg;
-pub mod kernels;
 pub mod mlp;
 pub mod normalizer;
 pub mod ppo;

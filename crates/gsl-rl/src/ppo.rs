@@ -2,11 +2,11 @@
 //! global gradient-norm clipping and a target-KL early stop, laid out as CleanRL's
 //! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
 
-use crate::adam::{clip_factor, Adam};
 use crate::agent::Agent;
-use crate::kernels::sum_squares;
 use crate::mlp::Cache;
 use gsl_env_api::{Env, EnvError, EpisodeStats, VecEnv};
+use gsl_nn::adam::{clip_factor, Adam};
+use gsl_nn::kernels::sum_squares;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -105,10 +105,10 @@ fn fast_tanh_matches_libm() {
     let mut worst = 0.0f32;
     for i in -200_000..=200_000 {
         let x = i as f32 * 1e-4;
-        worst = worst.max((gsl_rl::mlp::tanh(x) - x.tanh()).abs());
+        worst = worst.max((gsl_nn::tanh(x) - x.tanh()).abs());
     }
     for x in [-1e6f32, -30.0, 30.0, 1e6] {
-        assert!((gsl_rl::mlp::tanh(x) - x.tanh()).abs() < 1e-6);
+        assert!((gsl_nn::tanh(x) - x.tanh()).abs() < 1e-6);
     }
     assert!(worst < 1e-6, "max |fast tanh − tanh| = {worst}");
 }

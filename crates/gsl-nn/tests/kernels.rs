@@ -1,8 +1,8 @@
 //! The matrix kernels against plain f64 loops, on shapes either side of the thin/sgemm switch,
 //! and Adam's fused, split update against the textbook formula.
 
-use gsl_rl::adam::{clip_grad_norm, Adam};
-use gsl_rl::kernels::{
+use gsl_nn::adam::{clip_grad_norm, Adam};
+use gsl_nn::kernels::{
     gemm_nn, gemm_nn_into, gemm_nn_small, gemm_nt, gemm_nt_into, gemm_nt_small, gemm_tn, gemm_tn_small,
     sum_squares,
 };

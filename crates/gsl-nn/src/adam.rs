@@ -15,8 +15,13 @@ pub struct Adam {
 }
 
 impl Adam {
+    /// PyTorch's β's with CleanRL's eps = 1e-5 (PPO's).
     pub fn new(n: usize) -> Adam {
-        Adam { m: vec![0.0; n], v: vec![0.0; n], t: 0, beta1: 0.9, beta2: 0.999, eps: 1e-5 }
+        Adam::with_eps(n, 1e-5)
+    }
+
+    pub fn with_eps(n: usize, eps: f32) -> Adam {
+        Adam { m: vec![0.0; n], v: vec![0.0; n], t: 0, beta1: 0.9, beta2: 0.999, eps }
     }
 
     pub fn step(&mut self, params: &mut [f32], grads: &[f32], lr: f32) {

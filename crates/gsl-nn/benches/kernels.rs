@@ -1,11 +1,9 @@
-//! `cargo bench -p gsl-rl`: products of a PPO step at the paper's sizes, each through our row
+//! `cargo bench -p gsl-nn`: products of a PPO step at the paper's sizes, each through our row
 //! loops and through matrixmultiply's sgemm (why thin shapes take the loops and the big one does
-//! not), and the whole minibatch step (policy and value forward, loss, backward, Adam) for
-//! Pendulum and the faucet.
+//! not).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gsl_rl::kernels::{gemm_nn_small, gemm_tn_small};
-use gsl_rl::{Ppo, PpoConfig, Rollout, Workspace};
+use gsl_nn::kernels::{gemm_nn_small, gemm_tn_small};
 use rand::{Rng, SeedableRng};
 use std::hint::black_box;
 use std::time::Duration;
@@ -65,33 +63,5 @@ fn products(c: &mut Criterion) {
     group.finish();
 }
 
-fn minibatch_step(c: &mut Criterion) {
-    let mut group = c.benchmark_group("minibatch step");
-    group.sample_size(20).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
-    for (name, od, ad) in [("pendulum 3->256->256->1", 3, 1), ("faucet 40->256->256->8", 40, 8)] {
-        let n = 400;
-        let mut ppo = Ppo::new(PpoConfig::default(), od, ad, 1.0, 0).unwrap();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let ro = Rollout {
-            obs: random(&mut rng, n * od),
-            actions: random(&mut rng, n * ad),
-            logp: random(&mut rng, n).iter().map(|v| v - 1.0).collect(),
-            values: random(&mut rng, n),
-            advantages: random(&mut rng, n),
-            returns: random(&mut rng, n),
-            ..Default::default()
-        };
-        let chunk: Vec<usize> = (0..n).collect();
-        let mut ws = Workspace::default();
-        group.bench_function(name, |bench| {
-            bench.iter(|| {
-                ppo.minibatch_gradient(&ro, &chunk, None, &mut ws).unwrap();
-                ppo.apply_gradient(&ws.grads, 1e-6);
-            })
-        });
-    }
-    group.finish();
-}
-
-criterion_group!(benches, products, minibatch_step);
+criterion_group!(benches, products);
 criterion_main!(benches);

@@ -1,9 +1,9 @@
-//! The dense loops under the MLP, Adam and gradient clipping.
+//! The dense loops under the MLPs, PointNet++'s shared MLPs, Adam and gradient clipping.
 //!
 //! Matrix products go to matrixmultiply's sgemm, except thin ones: a batch of a few rows (one
 //! action per environment while collecting), a 1-wide value head, the weight gradient of a
 //! 3-wide input layer. sgemm packs both operands on every call, which at those shapes costs more
-//! than the arithmetic (4×256×256: 24.6 µs in sgemm, 12.3 µs here; `cargo bench -p gsl-rl`), so
+//! than the arithmetic (4×256×256: 24.6 µs in sgemm, 12.3 µs here; `cargo bench -p gsl-nn`), so
 //! they run as row loops.
 //!
 //! Written by hand, not taken from a crate: no maintained crate offers "small GEMM plus Adam"
@@ -135,8 +135,33 @@ fn check(a_len: usize, a: &[f32], b_len: usize, b: &[f32], c_len: usize, c: &[f3
     assert!(a.len() >= a_len && b.len() >= b_len && c.len() >= c_len, "matrix shapes");
 }
 
-/// C = A·B + beta·C through matrixmultiply, with (row, column) strides for A and B; with
-/// beta 0, C is only written.
+/// C [m×n] = A·B + beta·C through matrixmultiply, A and B read with (row, column) strides (a
+/// transposed operand is a swap of its strides), C row-major and contiguous; with beta 0, C is
+/// only written. PointNet++'s 1×1 convolutions use it directly.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_strided(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    a_strides: (usize, usize),
+    b: &[f32],
+    b_strides: (usize, usize),
+    beta: f32,
+    c: &mut [f32],
+) {
+    let reach = |rows: usize, cols: usize, (rs, cs): (usize, usize)| {
+        if rows == 0 || cols == 0 {
+            0
+        } else {
+            (rows - 1) * rs + (cols - 1) * cs + 1
+        }
+    };
+    check(reach(m, k, a_strides), a, reach(k, n, b_strides), b, m * n, c);
+    sgemm(m, k, n, a, a_strides, b, b_strides, beta, c);
+}
+
+/// `gemm_strided` once the caller has checked the shapes.
 #[allow(clippy::too_many_arguments)]
 fn sgemm(
     m: usize,
@@ -271,7 +296,7 @@ dispatch!(
 #[inline(always)]
 fn bias_tanh_imp<const F: bool>(z: &mut [f32], bias: &[f32]) {
     for row in z.chunks_exact_mut(bias.len()) {
-        row.iter_mut().zip(bias).for_each(|(v, b)| *v = crate::mlp::tanh(*v + b));
+        row.iter_mut().zip(bias).for_each(|(v, b)| *v = crate::tanh(*v + b));
     }
 }
 
