@@ -227,7 +227,7 @@ fn expert_rehearsal_replays_the_episode() {
 }
 
 /// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets. Not met
-/// yet (44/60, see the README): `cargo test -p gsl-env --release --test panda -- --ignored`.
+/// yet (44/60, see `docs/results.md`): `cargo test -p gsl-env --release --test panda -- --ignored`.
 #[test]
 #[ignore]
 fn expert_masters_the_suite_with_the_arm() {

@@ -80,7 +80,7 @@ fn the_pretrained_pointnet_finds_the_families_better_than_the_descriptor() {
     let (pn_labels, truth) = family_labels(&pn, &["--method", "kmeans", "--no-pca"]);
     let (sh_labels, sh_truth) = family_labels(&sh, &["--method", "kmeans", "--no-pca"]);
     let (a, b) = (adjusted_rand_index(&pn_labels, &truth), adjusted_rand_index(&sh_labels, &sh_truth));
-    // The claim is the comparison (the README: 0.698 vs 0.286), each above chance.
+    // The claim is the comparison (`docs/features-and-partition.md`: 0.698 vs 0.286), each above chance.
     let chance = chance_ari_ceiling(&pn_labels, &truth).max(chance_ari_ceiling(&sh_labels, &sh_truth));
     assert!(a > b && b > chance, "PointNet++ ARI {a}, shape-hist {b}, chance reaches {chance}");
 }
