@@ -126,24 +126,32 @@ fn joint_limits_hold_and_out_of_reach_commands_never_give_nan() {
     }
 }
 
+/// Observations and rewards of 30 seeded control steps with fixed actions, as bits.
+fn seeded_trajectory(cfg: TaskConfig) -> Vec<u32> {
+    let mut e = env(cfg);
+    let mut out = e.reset(42, 9).unwrap();
+    for t in 0..30 {
+        let a: Vec<f32> = (0..7).map(|i| ((t * 7 + i) as f32 * 0.37).sin()).collect();
+        let s = e.step(&a).unwrap();
+        out.extend(s.obs);
+        out.push(s.reward);
+    }
+    out.iter().map(|v| v.to_bits()).collect()
+}
+
 #[test]
 fn seeded_episodes_are_bit_identical() {
-    let run = || {
-        let mut e = env(panda());
-        let mut out = e.reset(42, 9).unwrap();
-        for t in 0..30 {
-            let a: Vec<f32> = (0..7).map(|i| ((t * 7 + i) as f32 * 0.37).sin()).collect();
-            let s = e.step(&a).unwrap();
-            out.extend(s.obs);
-            out.push(s.reward);
-        }
-        out
-    };
-    let (a, b) = (run(), run());
-    assert_eq!(
-        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-    );
+    assert_eq!(seeded_trajectory(panda()), seeded_trajectory(panda()));
+}
+
+#[test]
+fn solver_iterations_reach_the_simulator() {
+    let default = seeded_trajectory(panda());
+    assert_eq!(panda().solver_iterations, 4, "rapier's default is the task's");
+    assert_eq!(seeded_trajectory(TaskConfig { solver_iterations: 4, ..panda() }), default);
+    let one = seeded_trajectory(TaskConfig { solver_iterations: 1, ..panda() });
+    assert_ne!(one, default, "1 solver iteration simulated the same as 4");
+    assert!(one.iter().all(|b| f32::from_bits(*b).is_finite()));
 }
 
 #[test]

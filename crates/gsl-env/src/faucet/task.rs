@@ -302,6 +302,11 @@ pub struct TaskConfig {
     pub control_hz: f32,
     /// Physics steps per control step (ManiSkill2: 25, i.e. 500 Hz).
     pub substeps: usize,
+    /// rapier's solver iterations per physics step (`num_solver_iterations`; each one a
+    /// substep that rebuilds the arm's mass matrix). 4, rapier's default, unless a config says
+    /// otherwise: 1 runs the Panda about 2.5 times faster, and what it changes in the task is
+    /// measured in docs/benchmarks.md.
+    pub solver_iterations: usize,
     pub reward: RewardMode,
     /// Fingertip only: largest displacement of the effector's target per step, metres.
     pub action_scale: f32,
@@ -353,6 +358,7 @@ impl TaskConfig {
             max_steps: 200,
             control_hz: 20.0,
             substeps: 25,
+            solver_iterations: 4,
             reward: RewardMode::Dense,
             action_scale: 0.1,
             xy_noise: 0.05,
@@ -417,6 +423,9 @@ impl TaskConfig {
         }
         if self.substeps == 0 || self.substeps > 1000 {
             return Err(bad("substeps", &self.substeps, "must be between 1 and 1000"));
+        }
+        if self.solver_iterations == 0 || self.solver_iterations > 64 {
+            return Err(bad("solver_iterations", &self.solver_iterations, "must be between 1 and 64"));
         }
         if self.max_steps == 0 || self.max_steps > 1_000_000 {
             return Err(bad("max_steps", &self.max_steps, "must be between 1 and 1,000,000"));
@@ -799,7 +808,7 @@ impl Env for TurnFaucet {
         let c = &self.config;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let dt = 1.0 / c.control_hz / c.substeps as f32;
-        let (scene, handle, base) = match c.agent {
+        let (mut scene, handle, base) = match c.agent {
             AgentKind::Fingertip => {
                 let mut noise = |h: f32| if h > 0.0 { rng.random_range(-h..h) } else { 0.0 };
                 let (x, y, yaw) = (noise(c.xy_noise), noise(c.xy_noise), noise(c.yaw_noise));
@@ -831,6 +840,7 @@ impl Env for TurnFaucet {
                 (Scene::with_panda(var.plan.clone(), base, robot, &qpos, colliders, dt), handle, base)
             }
         };
+        scene.world.integration_parameters.num_solver_iterations = c.solver_iterations;
         let jp = &var.plan.joints[handle.joint];
         let (init_angle, target_angle) = switch_range(jp.lower, jp.upper, c.target_fraction);
         let object_top = var
