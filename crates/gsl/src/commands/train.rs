@@ -136,7 +136,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
         bail!("{} already holds a run; pass --resume to continue it or choose another --out", dir.display());
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_atomic(&config_path, toml::to_string_pretty(&cfg)?.as_bytes())?;
+    write_atomic(&config_path, crate::pipeline::config::toml_text(&cfg).as_bytes())?;
     let task_json = serde_json::json!({"env": args.env, "variations": args.variations, "objects": args.suite.objects, "suite_size": args.suite.suite_size, "suite_seed": args.suite.suite_seed});
     let quiet = args.quiet || args.json;
     let log = |s: &UpdateStats| {

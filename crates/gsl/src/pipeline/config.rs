@@ -496,7 +496,7 @@ impl RunConfig {
 
     /// The resolved config as written to a run directory.
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).expect("serialisable")
+        toml_text(self)
     }
 
     /// Two configs describe the same run: everything but the executor (where jobs run) and the
@@ -791,4 +791,28 @@ mod tests {
         assert_eq!(arms[1], (Arm::Partition { method: Method::Random, k: 6 }, 2));
         assert!(arms.contains(&(Arm::Oracle { k: 4 }, 1)));
     }
+}
+
+/// A config as TOML text, every f32 value written as its shortest decimal (`gamma = 0.99`, not
+/// the `0.9900000095367432` of the same f32 widened to f64). The one writer of config files
+/// (`gsl run`, `gsl train`, `--print-config`); reading the text back gives the same config.
+pub fn toml_text(config: &impl Serialize) -> String {
+    fn shorten(v: &mut toml::Value) {
+        match v {
+            toml::Value::Float(f) => {
+                let narrow = *f as f32;
+                if f.is_finite() && f64::from(narrow) == *f {
+                    if let Ok(short) = narrow.to_string().parse::<f64>() {
+                        *f = short;
+                    }
+                }
+            }
+            toml::Value::Array(items) => items.iter_mut().for_each(shorten),
+            toml::Value::Table(table) => table.iter_mut().for_each(|(_, v)| shorten(v)),
+            _ => {}
+        }
+    }
+    let mut value = toml::Value::try_from(config).expect("serialisable");
+    shorten(&mut value);
+    toml::to_string_pretty(&value).expect("serialisable")
 }
