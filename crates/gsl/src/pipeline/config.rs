@@ -685,6 +685,30 @@ pub fn stream_seed(root: u64, name: &str) -> u64 {
     z ^ (z >> 31)
 }
 
+/// A config as TOML text, every f32 value written as its shortest decimal (`gamma = 0.99`, not
+/// the `0.9900000095367432` of the same f32 widened to f64). The one writer of config files
+/// (`gsl run`, `gsl train`, `--print-config`); reading the text back gives the same config.
+pub fn toml_text(config: &impl Serialize) -> String {
+    fn shorten(v: &mut toml::Value) {
+        match v {
+            toml::Value::Float(f) => {
+                let narrow = *f as f32;
+                if f.is_finite() && f64::from(narrow) == *f {
+                    if let Ok(short) = narrow.to_string().parse::<f64>() {
+                        *f = short;
+                    }
+                }
+            }
+            toml::Value::Array(items) => items.iter_mut().for_each(shorten),
+            toml::Value::Table(table) => table.iter_mut().for_each(|(_, v)| shorten(v)),
+            _ => {}
+        }
+    }
+    let mut value = toml::Value::try_from(config).expect("serialisable");
+    shorten(&mut value);
+    toml::to_string_pretty(&value).expect("serialisable")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -791,28 +815,4 @@ mod tests {
         assert_eq!(arms[1], (Arm::Partition { method: Method::Random, k: 6 }, 2));
         assert!(arms.contains(&(Arm::Oracle { k: 4 }, 1)));
     }
-}
-
-/// A config as TOML text, every f32 value written as its shortest decimal (`gamma = 0.99`, not
-/// the `0.9900000095367432` of the same f32 widened to f64). The one writer of config files
-/// (`gsl run`, `gsl train`, `--print-config`); reading the text back gives the same config.
-pub fn toml_text(config: &impl Serialize) -> String {
-    fn shorten(v: &mut toml::Value) {
-        match v {
-            toml::Value::Float(f) => {
-                let narrow = *f as f32;
-                if f.is_finite() && f64::from(narrow) == *f {
-                    if let Ok(short) = narrow.to_string().parse::<f64>() {
-                        *f = short;
-                    }
-                }
-            }
-            toml::Value::Array(items) => items.iter_mut().for_each(shorten),
-            toml::Value::Table(table) => table.iter_mut().for_each(|(_, v)| shorten(v)),
-            _ => {}
-        }
-    }
-    let mut value = toml::Value::try_from(config).expect("serialisable");
-    shorten(&mut value);
-    toml::to_string_pretty(&value).expect("serialisable")
 }
