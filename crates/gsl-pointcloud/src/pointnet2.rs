@@ -34,7 +34,8 @@ struct ConvBn {
 
 /// A 1×1 convolution over rows, borrowed from wherever its parameters live (a loaded network's
 /// folded batch norm, or pre-training's flat parameter vector): y = relu(scale ⊙ (X Wᵀ) + shift),
-/// no scale meaning 1. The one layer forward of inference and pre-training.
+/// no scale meaning 1, relu only where `relu` (pre-training's output layer has none). The one
+/// layer forward of inference and pre-training.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Conv<'a> {
     pub inp: usize,
@@ -43,6 +44,7 @@ pub(crate) struct Conv<'a> {
     pub w: &'a [f32],
     pub scale: Option<&'a [f32]>,
     pub shift: &'a [f32],
+    pub relu: bool,
 }
 
 impl Conv<'_> {
@@ -65,10 +67,12 @@ impl Conv<'_> {
             match self.scale {
                 Some(scale) => {
                     for ((v, s), t) in row.iter_mut().zip(scale).zip(self.shift) {
-                        *v = (*v * s + t).max(0.0);
+                        let y = *v * s + t;
+                        *v = if self.relu { y.max(0.0) } else { y };
                     }
                 }
-                None => row.iter_mut().zip(self.shift).for_each(|(v, t)| *v = (*v + t).max(0.0)),
+                None if self.relu => row.iter_mut().zip(self.shift).for_each(|(v, t)| *v = (*v + t).max(0.0)),
+                None => row.iter_mut().zip(self.shift).for_each(|(v, t)| *v += t),
             }
         }
         y
@@ -181,7 +185,14 @@ pub const SSG: [(Option<usize>, f32, usize); 3] =
 
 impl ConvBn {
     fn conv(&self) -> Conv<'_> {
-        Conv { inp: self.inp, out: self.out, w: &self.w, scale: Some(&self.scale), shift: &self.shift }
+        Conv {
+            inp: self.inp,
+            out: self.out,
+            w: &self.w,
+            scale: Some(&self.scale),
+            shift: &self.shift,
+            relu: true,
+        }
     }
 }
 

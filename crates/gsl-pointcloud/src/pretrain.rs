@@ -83,29 +83,22 @@ pub struct Net {
 
 impl Dense {
     /// The layer as PointNet++'s 1×1 convolution (batch norm untrained, so no scale): the
-    /// forward inference runs.
-    fn conv<'a>(&self, p: &'a [f32]) -> Conv<'a> {
+    /// forward inference runs; without relu for the classifier's output layer.
+    fn conv<'a>(&self, p: &'a [f32], relu: bool) -> Conv<'a> {
         Conv {
             inp: self.inp,
             out: self.out,
             w: &p[self.w..self.w + self.out * self.inp],
             scale: None,
             shift: &p[self.b..self.b + self.out],
+            relu,
         }
     }
 }
 
-/// X [n × in] → relu?(X Wᵀ + b) [n × out]: the classifier head's layers (the last without relu).
+/// X [n × in] → relu?(X Wᵀ + b) [n × out].
 fn dense_forward(p: &[f32], d: Dense, x: &[f32], n: usize, relu: bool) -> Vec<f32> {
-    if relu {
-        return d.conv(p).forward(x, n);
-    }
-    let mut z = vec![0.0; n * d.out];
-    gemm_strided(n, d.inp, d.out, x, (d.inp, 1), &p[d.w..d.w + d.out * d.inp], (1, d.inp), 0.0, &mut z);
-    for row in z.chunks_exact_mut(d.out) {
-        row.iter_mut().zip(&p[d.b..d.b + d.out]).for_each(|(v, b)| *v += b);
-    }
-    z
+    d.conv(p, relu).forward(x, n)
 }
 
 /// Given dY (already masked by relu'), accumulates dW, db and returns dX.
@@ -184,7 +177,7 @@ impl Net {
         let out = set_abstraction(self.cfg.sampling(k), xyz, feats, |rows, n| {
             acts.push(rows);
             for d in &self.sa[k] {
-                let next = d.conv(&self.params).forward(acts.last().unwrap(), n);
+                let next = d.conv(&self.params, true).forward(acts.last().unwrap(), n);
                 acts.push(next);
             }
             acts.last().unwrap().clone()
