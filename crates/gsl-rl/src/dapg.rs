@@ -1,6 +1,7 @@
 //! PPO+DAPG (Rajeswaran et al. 2018) as GSL fine-tunes with it: the PPO loss plus a weighted
 //! negative log-likelihood of demonstration actions, the weight decaying per update.
 
+use crate::config_error::{require, ConfigError};
 use gsl_env_api::{Env, EnvError};
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
@@ -32,14 +33,19 @@ impl Default for DapgConfig {
 }
 
 impl DapgConfig {
-    pub fn validate(&self) -> Result<(), String> {
-        if !(self.lambda0.is_finite() && self.lambda0 >= 0.0) {
-            return Err(format!("lambda0 = {} must be a non-negative number", self.lambda0));
-        }
-        if !(self.lambda1.is_finite() && (0.0..=1.0).contains(&self.lambda1)) {
-            return Err(format!("lambda1 = {} must lie in [0, 1]", self.lambda1));
-        }
-        Ok(())
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        require(
+            self.lambda0.is_finite() && self.lambda0 >= 0.0,
+            "lambda0",
+            self.lambda0,
+            "must be a non-negative number",
+        )?;
+        require(
+            self.lambda1.is_finite() && (0.0..=1.0).contains(&self.lambda1),
+            "lambda1",
+            self.lambda1,
+            "must lie in [0, 1]",
+        )
     }
 
     /// The demo weight for fine-tune update `k` (0-based) given that update's advantages.

@@ -3,6 +3,7 @@
 //! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
 
 use crate::agent::Agent;
+use crate::config_error::{require, ConfigError};
 use crate::mlp::Cache;
 use gsl_env_api::{Env, EnvError, EpisodeStats, VecEnv};
 use gsl_nn::adam::{clip_factor, Adam};
@@ -80,79 +81,79 @@ impl PpoConfig {
     pub const MAX_PARAMS: usize = 50_000_000;
 
     /// Every key's range, so a bad config fails when it is read, not hours into a run.
-    pub fn validate(&self) -> Result<(), String> {
-        let finite = |v: f32| v.is_finite();
-        let checks = [
-            (self.num_envs > 0 && self.num_envs <= 4096, "num_envs must be between 1 and 4096".to_string()),
-            (self.steps_per_collect >= self.num_envs, "steps_per_collect must be at least num_envs".into()),
-            (self.steps_per_collect <= 10_000_000, "steps_per_collect must be at most 10,000,000".into()),
-            (self.minibatch_size > 0, "minibatch_size must be at least 1".into()),
-            (
-                self.minibatch_size <= self.steps_per_collect,
-                format!(
-                    "minibatch_size = {} is larger than steps_per_collect = {}",
-                    self.minibatch_size, self.steps_per_collect
-                ),
-            ),
-            (self.epochs > 0 && self.epochs <= 10_000, "epochs must be between 1 and 10,000".into()),
-            (self.learning_rate > 0.0 && finite(self.learning_rate), "learning_rate must be positive".into()),
-            (
-                (0.0..=1.0).contains(&self.gamma) && (0.0..=1.0).contains(&self.gae_lambda),
-                "gamma and gae_lambda must lie in [0, 1]".into(),
-            ),
-            (
-                self.clip_coef > 0.0 && finite(self.clip_coef),
-                format!("clip_coef = {} must be positive", self.clip_coef),
-            ),
-            (finite(self.ent_coef), format!("ent_coef = {} must be a finite number", self.ent_coef)),
-            (
-                finite(self.vf_coef) && self.vf_coef >= 0.0,
-                format!("vf_coef = {} must be non-negative", self.vf_coef),
-            ),
-            (
-                self.max_grad_norm > 0.0 && finite(self.max_grad_norm),
-                format!("max_grad_norm = {} must be positive", self.max_grad_norm),
-            ),
-            (
-                self.target_kl.is_none_or(|k| k > 0.0 && finite(k)),
-                format!(
-                    "target_kl = {} must be positive (or left out)",
-                    self.target_kl.map_or("none".into(), |k| k.to_string())
-                ),
-            ),
-            (
-                finite(self.init_log_std),
-                format!("init_log_std = {} must be a finite number", self.init_log_std),
-            ),
-            (
-                self.obs_clip > 0.0 && finite(self.obs_clip),
-                format!("obs_clip = {} must be positive", self.obs_clip),
-            ),
-            (
-                self.reward_scale > 0.0 && finite(self.reward_scale),
-                format!("reward_scale = {} must be positive", self.reward_scale),
-            ),
-            (
-                !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0 && h <= Self::MAX_HIDDEN),
-                format!("hidden must list layer sizes between 1 and {}", Self::MAX_HIDDEN),
-            ),
-        ];
-        if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
-            return Err(msg.clone());
-        }
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = |v: f32| v > 0.0 && v.is_finite();
+        require(
+            self.num_envs > 0 && self.num_envs <= 4096,
+            "num_envs",
+            self.num_envs,
+            "must be between 1 and 4096",
+        )?;
+        require(
+            self.steps_per_collect >= self.num_envs,
+            "steps_per_collect",
+            self.steps_per_collect,
+            &format!("must be at least num_envs = {}", self.num_envs),
+        )?;
+        require(
+            self.steps_per_collect <= 10_000_000,
+            "steps_per_collect",
+            self.steps_per_collect,
+            "must be at most 10,000,000",
+        )?;
+        require(self.minibatch_size > 0, "minibatch_size", self.minibatch_size, "must be at least 1")?;
+        require(
+            self.minibatch_size <= self.steps_per_collect,
+            "minibatch_size",
+            self.minibatch_size,
+            &format!("is larger than steps_per_collect = {}", self.steps_per_collect),
+        )?;
+        require(
+            self.epochs > 0 && self.epochs <= 10_000,
+            "epochs",
+            self.epochs,
+            "must be between 1 and 10,000",
+        )?;
+        require(positive(self.learning_rate), "learning_rate", self.learning_rate, "must be positive")?;
+        require((0.0..=1.0).contains(&self.gamma), "gamma", self.gamma, "must lie in [0, 1]")?;
+        require((0.0..=1.0).contains(&self.gae_lambda), "gae_lambda", self.gae_lambda, "must lie in [0, 1]")?;
+        require(positive(self.clip_coef), "clip_coef", self.clip_coef, "must be positive")?;
+        require(self.ent_coef.is_finite(), "ent_coef", self.ent_coef, "must be a finite number")?;
+        require(
+            self.vf_coef.is_finite() && self.vf_coef >= 0.0,
+            "vf_coef",
+            self.vf_coef,
+            "must be non-negative",
+        )?;
+        require(positive(self.max_grad_norm), "max_grad_norm", self.max_grad_norm, "must be positive")?;
+        require(
+            self.target_kl.is_none_or(positive),
+            "target_kl",
+            self.target_kl.map_or("none".into(), |k| k.to_string()),
+            "must be positive (or left out)",
+        )?;
+        require(self.init_log_std.is_finite(), "init_log_std", self.init_log_std, "must be a finite number")?;
+        require(positive(self.obs_clip), "obs_clip", self.obs_clip, "must be positive")?;
+        require(positive(self.reward_scale), "reward_scale", self.reward_scale, "must be positive")?;
+        let hidden = format!("{:?}", self.hidden);
+        require(
+            !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0 && h <= Self::MAX_HIDDEN),
+            "hidden",
+            &hidden,
+            &format!("must list layer sizes between 1 and {}", Self::MAX_HIDDEN),
+        )?;
         // The weights of one head for 1,000 inputs and 1,000 outputs: a generous bound.
         let widths: Vec<usize> =
             [1000].into_iter().chain(self.hidden.iter().copied()).chain([1000]).collect();
         let params = widths.windows(2).fold(0usize, |n, w| n.saturating_add(w[0].saturating_mul(w[1])));
-        if params > Self::MAX_PARAMS {
-            return Err(format!(
-                "hidden = {:?} makes a network of about {params} weights, more than the {} allowed",
-                self.hidden,
-                Self::MAX_PARAMS
-            ));
-        }
-        Ok(())
+        require(
+            params <= Self::MAX_PARAMS,
+            "hidden",
+            &hidden,
+            &format!("makes a network of about {params} weights, more than the {} allowed", Self::MAX_PARAMS),
+        )
     }
+
     pub fn steps_per_env(&self) -> usize {
         self.steps_per_collect / self.num_envs
     }
@@ -204,7 +205,7 @@ pub enum PpoError {
     #[error(transparent)]
     Env(#[from] EnvError),
     #[error("invalid PPO config: {0}")]
-    Config(String),
+    Config(#[from] ConfigError),
     #[error(
         "update {update}: the loss became {value} (not finite); stopping before the parameters are touched"
     )]
@@ -245,7 +246,7 @@ impl Ppo {
         action_bound: f32,
         seed: u64,
     ) -> Result<Ppo, PpoError> {
-        cfg.validate().map_err(PpoError::Config)?;
+        cfg.validate()?;
         let mut rng = rng_for(seed, 0, 0);
         let agent =
             Agent::new(obs_dim, act_dim, &cfg.hidden, cfg.init_log_std, action_bound, cfg.obs_clip, &mut rng);
