@@ -318,3 +318,12 @@ fn malformed_objects_are_named_errors() {
         assert!(err.to_string().contains("mobility.urdf"), "error should name the file: {err}");
     }
 }
+
+#[test]
+fn obj_errors_are_typed_with_the_line() {
+    use gsl_env::faucet::{ObjError, TriMesh};
+    let err = TriMesh::from_obj("v 0 0 0\nv 1 0 0\n\nf 1 2 9\n").unwrap_err();
+    assert!(matches!(err, ObjError::Line { line: 4, .. }), "{err}");
+    assert_eq!(TriMesh::obj_parts("v 0 0 0\n# no faces\n").unwrap_err(), ObjError::NoFaces);
+    assert_eq!(TriMesh::from_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap().triangles.len(), 1);
+}

@@ -13,11 +13,20 @@ pub enum SuiteError {
     #[error("{id}: no switch joint to turn")]
     NoSwitch { id: String },
     /// The object loaded but cannot be simulated as it is.
-    #[error("{id}: {message}")]
-    Object { id: String, message: String },
+    #[error("{id}: {error}")]
+    Object { id: String, error: PlanError },
     /// A folder of objects or its metadata file.
     #[error("{}: {message}", path.display())]
     Folder { path: PathBuf, message: String },
+}
+
+/// Why a loaded object cannot be turned into rigid bodies and colliders.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("mesh '{mesh}' not loaded")]
+    MeshNotLoaded { mesh: String },
+    #[error("link '{link}': collision mesh '{mesh}' encloses no volume (flat or degenerate)")]
+    NoVolume { link: String, mesh: String },
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -5,6 +5,22 @@ use rapier3d::math::Vector;
 use std::f32::consts::TAU;
 use std::fmt::Write;
 
+/// What is wrong with an OBJ file's text.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObjError {
+    /// A vertex or face line that cannot be read (`line` is 1-based).
+    #[error("line {line}: {message}")]
+    Line { line: usize, message: String },
+    #[error("no faces")]
+    NoFaces,
+}
+
+impl ObjError {
+    fn at(line: usize, message: String) -> ObjError {
+        ObjError::Line { line, message }
+    }
+}
+
 /// Segments around a cylinder: fine enough for point clouds to look round.
 const CYLINDER_SEGMENTS: u32 = 24;
 
@@ -116,7 +132,7 @@ impl TriMesh {
     /// Hand-written rather than tobj so that an error names the line and the vertex at fault.
     /// Parses OBJ text (vertices and faces; polygons are fanned into triangles; normals,
     /// texture coordinates and materials ignored). Checks indices and finiteness.
-    pub fn from_obj(text: &str) -> Result<TriMesh, String> {
+    pub fn from_obj(text: &str) -> Result<TriMesh, ObjError> {
         let (mesh, _) = parse_obj(text)?;
         Ok(mesh)
     }
@@ -124,7 +140,7 @@ impl TriMesh {
     /// The OBJ's parts (`o` and `g` sections with faces), each with just the vertices its faces
     /// use: how convex-decomposed files (PartNet-Mobility's `mobility_cvx.urdf` meshes) keep one
     /// convex piece per part.
-    pub fn obj_parts(text: &str) -> Result<Vec<TriMesh>, String> {
+    pub fn obj_parts(text: &str) -> Result<Vec<TriMesh>, ObjError> {
         let (mesh, starts) = parse_obj(text)?;
         let mut parts = Vec::new();
         for (k, &start) in starts.iter().enumerate() {
@@ -152,7 +168,7 @@ impl TriMesh {
 /// The whole mesh, and the first triangle of each `o`/`g` section (the first section starts
 /// at 0). Face indices are resolved as OBJ defines them: 1-based, negative ones counting back
 /// from the last vertex read so far.
-fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
+fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
     let mut mesh = TriMesh::default();
     let mut starts = vec![0];
     for (lineno, line) in text.lines().enumerate() {
@@ -162,16 +178,14 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
             Some("v") => {
                 let xyz: Vec<f32> =
                     parts.take(3).map(|p| p.parse::<f32>()).collect::<Result<_, _>>().map_err(|_| {
-                        format!("line {lineno}: vertex coordinates are not numbers: '{line}'")
+                        ObjError::at(lineno, format!("vertex coordinates are not numbers: '{line}'"))
                     })?;
                 if xyz.len() != 3 {
-                    return Err(format!("line {lineno}: vertex needs 3 coordinates: '{line}'"));
+                    return Err(ObjError::at(lineno, format!("vertex needs 3 coordinates: '{line}'")));
                 }
                 if xyz.iter().any(|v| !v.is_finite()) {
-                    return Err(format!(
-                        "line {lineno}: vertex {} is not finite: '{line}'",
-                        mesh.vertices.len() + 1
-                    ));
+                    let vertex = mesh.vertices.len() + 1;
+                    return Err(ObjError::at(lineno, format!("vertex {vertex} is not finite: '{line}'")));
                 }
                 mesh.vertices.push([xyz[0], xyz[1], xyz[2]]);
             }
@@ -179,14 +193,14 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
                 let n = mesh.vertices.len() as i64;
                 let resolved: Vec<u32> = parts
                     .map(|p| {
-                        let i =
-                            p.split('/').next().unwrap_or("").parse::<i64>().map_err(|_| {
-                                format!("line {lineno}: face indices are not integers: '{line}'")
-                            })?;
+                        let i = p.split('/').next().unwrap_or("").parse::<i64>().map_err(|_| {
+                            ObjError::at(lineno, format!("face indices are not integers: '{line}'"))
+                        })?;
                         let r = if i < 0 { n + i } else { i - 1 };
                         if i == 0 || r < 0 || r >= n {
-                            Err(format!(
-                                "line {lineno}: face index {i} out of range ({n} vertices read so far)"
+                            Err(ObjError::at(
+                                lineno,
+                                format!("face index {i} out of range ({n} vertices read so far)"),
                             ))
                         } else {
                             Ok(r as u32)
@@ -194,7 +208,7 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
                     })
                     .collect::<Result<_, _>>()?;
                 if resolved.len() < 3 {
-                    return Err(format!("line {lineno}: a face needs at least 3 vertices"));
+                    return Err(ObjError::at(lineno, "a face needs at least 3 vertices".into()));
                 }
                 for k in 1..resolved.len() - 1 {
                     mesh.triangles.push([resolved[0], resolved[k], resolved[k + 1]]);
@@ -207,7 +221,7 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), String> {
         }
     }
     if mesh.triangles.is_empty() {
-        return Err("no faces".into());
+        return Err(ObjError::NoFaces);
     }
     Ok((mesh, starts))
 }

@@ -6,6 +6,7 @@ pub mod mesh;
 pub mod spec;
 
 pub use generator::{faucet_id, generate, Family, FaucetInfo};
+pub use mesh::ObjError;
 pub use spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape, TriMesh};
 
 use rapier3d::math::Vector;
@@ -52,7 +53,7 @@ pub fn bounds(obj: &ArticulatedObject) -> (Vector, Vector) {
 
 pub mod sim;
 pub mod task;
-pub use error::{SuiteError, TaskError};
+pub use error::{PlanError, SuiteError, TaskError};
 pub use task::{FaucetSuite, TaskConfig, TurnFaucet, Variation};
 pub mod expert;
 pub mod urdf;

@@ -5,6 +5,7 @@
 //! Links joined by fixed joints are merged into one rigid body. There is no gravity: handles
 //! hold their angle by friction, and the end-effector floats.
 
+use super::error::PlanError;
 use super::spec::{ArticulatedObject, Geometry, JointKind};
 use super::TriMesh;
 use rapier3d::prelude::*;
@@ -78,7 +79,7 @@ fn convex_parts(vertices: &[Vector], triangles: &[[u32; 3]]) -> Option<SharedSha
 }
 
 impl ObjectPlan {
-    pub fn new(obj: &ArticulatedObject) -> Result<ObjectPlan, String> {
+    pub fn new(obj: &ArticulatedObject) -> Result<ObjectPlan, PlanError> {
         let rest = obj.link_poses(|_| 0.0);
         // Union-find over fixed joints: each class becomes one body, rooted at its topmost link.
         let mut body_of: BTreeMap<String, usize> = BTreeMap::new();
@@ -131,7 +132,7 @@ impl ObjectPlan {
                         let m = obj
                             .meshes
                             .get(filename)
-                            .ok_or_else(|| format!("mesh '{filename}' not loaded"))?;
+                            .ok_or_else(|| PlanError::MeshNotLoaded { mesh: filename.clone() })?;
                         let s = Vector::from(*scale);
                         let verts: Vec<Vector> = m.vertices.iter().map(|&v| Vector::from(v) * s).collect();
                         let shape = if matches!(shape.geometry, Geometry::ConvexMesh { .. }) {
@@ -139,8 +140,9 @@ impl ObjectPlan {
                         } else {
                             convex_parts(&verts, &m.triangles)
                         };
-                        let shape = shape.ok_or_else(|| {
-                            format!("link '{name}': collision mesh '{filename}' encloses no volume (flat or degenerate)")
+                        let shape = shape.ok_or_else(|| PlanError::NoVolume {
+                            link: name.to_string(),
+                            mesh: filename.clone(),
                         })?;
                         (pose, shape)
                     }

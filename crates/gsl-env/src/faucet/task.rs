@@ -63,8 +63,7 @@ impl Variation {
         info: Option<FaucetInfo>,
         object: ArticulatedObject,
     ) -> Result<Variation, SuiteError> {
-        let plan =
-            ObjectPlan::new(&object).map_err(|message| SuiteError::Object { id: id.clone(), message })?;
+        let plan = ObjectPlan::new(&object).map_err(|error| SuiteError::Object { id: id.clone(), error })?;
         if plan.switches.is_empty() {
             return Err(SuiteError::NoSwitch { id });
         }

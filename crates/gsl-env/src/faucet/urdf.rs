@@ -388,11 +388,11 @@ fn parse_with(
                             error,
                         },
                     })?;
-                    let bad_mesh = |message: String| LoadError::BadMesh {
+                    let bad_mesh = |e: super::mesh::ObjError| LoadError::BadMesh {
                         path: p(),
                         link: l.name.clone(),
                         mesh: file.clone(),
-                        message,
+                        message: e.to_string(),
                     };
                     if !(collision && convex_parts) {
                         if !meshes.contains_key(&file) {
