@@ -7,7 +7,7 @@
 
 use crate::cloud::Point;
 use crate::corpus::{self, CLASSES};
-use crate::pointnet2::{set_abstraction, Conv, Sampling};
+use crate::pointnet2::{set_abstraction, Conv, Sampling, WeightsError};
 use gsl_nn::kernels::gemm_strided;
 use gsl_nn::Adam;
 use rand::SeedableRng;
@@ -356,33 +356,37 @@ pub fn train(cfg: PretrainConfig, mut progress: impl FnMut(usize, f32, f32)) -> 
 impl Net {
     /// Reads weights written by [`save`] (encoder and head), with the training config from the
     /// file's metadata.
-    pub fn load(path: &Path) -> Result<(Net, f64), String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let st =
-            safetensors::SafeTensors::deserialize(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-        let (_, header) = safetensors::SafeTensors::read_metadata(&bytes)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn load(path: &Path) -> Result<(Net, f64), WeightsError> {
+        let read = |message: String| WeightsError::Read { path: path.to_path_buf(), message };
+        let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
+        let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| read(e.to_string()))?;
+        let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).map_err(|e| read(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
+        let config =
+            meta.get("training_config").ok_or_else(|| read("no training_config in the metadata".into()))?;
         let cfg: PretrainConfig =
-            serde_json::from_str(meta.get("training_config").ok_or("no training_config in the metadata")?)
-                .map_err(|e| format!("{}: training_config: {e}", path.display()))?;
+            serde_json::from_str(config).map_err(|e| read(format!("training_config: {e}")))?;
         let acc: f64 = meta
             .get("heldout_accuracy")
             .and_then(|a| a.parse().ok())
-            .ok_or("no heldout_accuracy in the metadata")?;
+            .ok_or_else(|| read("no heldout_accuracy in the metadata".into()))?;
         let mut net = Net::new(cfg);
-        let mut fill = |name: String, at: usize, len: usize| -> Result<(), String> {
-            let t = st.tensor(&name).map_err(|_| format!("{}: missing tensor '{name}'", path.display()))?;
-            let v: Vec<f32> =
-                t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
-            if v.len() != len {
-                return Err(format!(
-                    "{}: tensor '{name}' has {} values, expected {len}",
-                    path.display(),
-                    v.len()
-                ));
+        let mut fill = |name: String, at: usize, len: usize| -> Result<(), WeightsError> {
+            let t = st
+                .tensor(&name)
+                .map_err(|_| WeightsError::Missing { path: path.to_path_buf(), name: name.clone() })?;
+            if t.dtype() != Dtype::F32 || t.data().len() != 4 * len {
+                return Err(WeightsError::Shape {
+                    path: path.to_path_buf(),
+                    name,
+                    got: t.shape().to_vec(),
+                    expected: format!("{len} float32 values"),
+                });
             }
-            net.params[at..at + len].copy_from_slice(&v);
+            let v = t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")));
+            for (p, x) in net.params[at..at + len].iter_mut().zip(v) {
+                *p = x;
+            }
             Ok(())
         };
         for (k, layers) in net.sa.clone().iter().enumerate() {

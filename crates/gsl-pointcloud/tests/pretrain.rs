@@ -88,3 +88,40 @@ fn shipped_weights_reach_their_recorded_accuracy() {
     assert!((acc - recorded).abs() < 1e-3, "recomputed {acc}, recorded {recorded}");
     assert!(acc > 0.8, "held-out accuracy {acc}");
 }
+
+#[test]
+fn loading_bad_weights_is_an_error_naming_the_file() {
+    use gsl_pointcloud::pointnet2::WeightsError;
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("none.safetensors");
+    assert!(matches!(Net::load(&missing), Err(WeightsError::Read { ref path, .. }) if *path == missing));
+    // A file with the right metadata whose first tensor has the wrong size, then none at all.
+    let write = |name: &str, tensors: Vec<(&str, Vec<f32>, Vec<usize>)>| {
+        let data: Vec<(String, Vec<u8>, Vec<usize>)> = tensors
+            .into_iter()
+            .map(|(n, v, shape)| (n.to_string(), v.iter().flat_map(|x| x.to_le_bytes()).collect(), shape))
+            .collect();
+        let views: Vec<(String, safetensors::tensor::TensorView)> = data
+            .iter()
+            .map(|(n, b, shape)| {
+                (
+                    n.clone(),
+                    safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), b).unwrap(),
+                )
+            })
+            .collect();
+        let meta = std::collections::HashMap::from([
+            ("training_config".to_string(), serde_json::to_string(&tiny()).unwrap()),
+            ("heldout_accuracy".to_string(), "0.5".to_string()),
+        ]);
+        let path = dir.path().join(name);
+        std::fs::write(&path, safetensors::serialize(views, &Some(meta)).unwrap()).unwrap();
+        path
+    };
+    let wrong = write("wrong.safetensors", vec![("sa1.mlp_convs.0.weight", vec![0.0; 5], vec![5, 1])]);
+    let err = Net::load(&wrong).unwrap_err();
+    assert!(matches!(err, WeightsError::Shape { ref name, .. } if name == "sa1.mlp_convs.0.weight"), "{err}");
+    assert!(err.to_string().contains("wrong.safetensors"), "{err}");
+    let empty = write("empty.safetensors", vec![]);
+    assert!(matches!(Net::load(&empty), Err(WeightsError::Missing { .. })));
+}
