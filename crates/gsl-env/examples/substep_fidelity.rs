@@ -2,7 +2,7 @@
 //! the same seeds at the defaults (500 Hz: 25 substeps, ManiSkill2's rate; 4 solver
 //! iterations, rapier's) and at a candidate rate and solver iteration count, and compares
 //! per-faucet success and the target joint's angle trajectory.
-//! `cargo run --release -p gsl-env --example substep_fidelity -- <substeps> [episodes] [solver_iterations]`
+//! `cargo run --release -p gsl-env --example substep_fidelity -- <substeps> [episodes] [solver_iterations] [pgs_iterations]`
 
 use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
@@ -31,7 +31,9 @@ fn main() {
     let episodes: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
     let reference = TaskConfig::default();
     let solver_iterations = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(reference.solver_iterations);
-    let candidate = TaskConfig { substeps: candidate, solver_iterations, ..reference.clone() };
+    let pgs_iterations = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(reference.pgs_iterations);
+    let candidate =
+        TaskConfig { substeps: candidate, solver_iterations, pgs_iterations, ..reference.clone() };
     let suite = Arc::new(FaucetSuite::builtin(60, 0).expect("suite"));
     let rows: Vec<(usize, f64, f64, f32)> = (0..suite.len())
         .into_par_iter()
@@ -62,11 +64,13 @@ fn main() {
     }
     let mean = |f: fn(&(usize, f64, f64, f32)) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
     println!(
-        "{} substeps, {} solver iterations vs {}, {}: mean success {:.1}% vs {:.1}%; same success on {same}/60 faucets; angle within 0.05 rad on {close}/60",
+        "{} substeps, {} solver iterations, {} PGS vs {}, {}, {}: mean success {:.1}% vs {:.1}%; same success on {same}/60 faucets; angle within 0.05 rad on {close}/60",
         candidate.substeps,
         candidate.solver_iterations,
+        candidate.pgs_iterations,
         reference.substeps,
         reference.solver_iterations,
+        reference.pgs_iterations,
         100.0 * mean(|r| r.2),
         100.0 * mean(|r| r.1)
     );

@@ -155,6 +155,17 @@ fn solver_iterations_reach_the_simulator() {
 }
 
 #[test]
+fn pgs_iterations_reach_the_simulator() {
+    let default = seeded_trajectory(panda());
+    assert_eq!(panda().pgs_iterations, 1, "rapier's default is the task's");
+    assert_eq!(seeded_trajectory(TaskConfig { pgs_iterations: 1, ..panda() }), default);
+    let four = seeded_trajectory(TaskConfig { solver_iterations: 1, pgs_iterations: 4, ..panda() });
+    let one = seeded_trajectory(TaskConfig { solver_iterations: 1, ..panda() });
+    assert_ne!(four, one, "4 PGS iterations simulated the same as 1");
+    assert!(four.iter().all(|b| f32::from_bits(*b).is_finite()));
+}
+
+#[test]
 fn bad_actions_and_settings_are_errors_naming_what_is_wrong() {
     let mut e = env(panda());
     e.reset(0, 0).unwrap();

@@ -102,6 +102,22 @@ fn spec_describes_each_agents_spaces_and_rejects_invalid_combinations() {
 }
 
 #[test]
+fn any_task_key_can_be_set_from_the_command_line() {
+    let spec = json(gsl(&["env", "spec", "--task", "substeps=10", "--task", "control_hz=10.0", "--json"]));
+    assert_eq!((spec["control_hz"].as_f64(), spec["physics_hz"].as_f64()), (Some(10.0), Some(100.0)));
+    for (arg, needle) in [
+        ("substeps", "expected KEY=VALUE"),
+        ("substeps=0", "substeps = 0 must be between 1 and 1000"),
+        ("substeps=ten", "--task substeps=ten: invalid type"),
+        ("bogus=1", "--task bogus=1: unknown field `bogus`"),
+    ] {
+        let o = gsl(&["env", "spec", "--task", arg]);
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && msg.contains(needle), "--task {arg}: {msg}");
+    }
+}
+
+#[test]
 fn real_style_object_folders_are_described_rolled_out_and_encoded() {
     let fixture =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../gsl-env/tests/fixtures/partnet-style");

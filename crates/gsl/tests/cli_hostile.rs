@@ -20,6 +20,7 @@ fn bad_config_values_fail_at_once_naming_the_key() {
         ("[task]\ncontrol_hz = nan", "control_hz"),
         ("[task]\nsubsteps = 0", "substeps"),
         ("[task]\nsolver_iterations = 0", "solver_iterations = 0 must be between 1 and 64"),
+        ("[task]\npgs_iterations = 65", "pgs_iterations = 65 must be between 1 and 64"),
         ("[task]\nmax_steps = 0", "max_steps"),
         ("[task]\naction_scale = nan", "action_scale"),
         ("[task]\ntarget_fraction = 2", "target_fraction"),

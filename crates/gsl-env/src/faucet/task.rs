@@ -306,6 +306,10 @@ pub struct TaskConfig {
     /// otherwise: 1 runs the Panda about 2.5 times faster, and what it changes in the task is
     /// measured in docs/benchmarks.md.
     pub solver_iterations: usize,
+    /// Projected Gauss-Seidel iterations inside each solver iteration
+    /// (`num_internal_pgs_iterations`; rapier's default 1). They refine the contact and joint
+    /// impulses without rebuilding the mass matrix: the cheaper way to spend solver effort.
+    pub pgs_iterations: usize,
     pub reward: RewardMode,
     /// Fingertip only: largest displacement of the effector's target per step, metres.
     pub action_scale: f32,
@@ -358,6 +362,7 @@ impl TaskConfig {
             control_hz: 20.0,
             substeps: 25,
             solver_iterations: 4,
+            pgs_iterations: 1,
             reward: RewardMode::Dense,
             action_scale: 0.1,
             xy_noise: 0.05,
@@ -425,6 +430,9 @@ impl TaskConfig {
         }
         if self.solver_iterations == 0 || self.solver_iterations > 64 {
             return Err(bad("solver_iterations", &self.solver_iterations, "must be between 1 and 64"));
+        }
+        if self.pgs_iterations == 0 || self.pgs_iterations > 64 {
+            return Err(bad("pgs_iterations", &self.pgs_iterations, "must be between 1 and 64"));
         }
         if self.max_steps == 0 || self.max_steps > 1_000_000 {
             return Err(bad("max_steps", &self.max_steps, "must be between 1 and 1,000,000"));
@@ -840,6 +848,7 @@ impl Env for TurnFaucet {
             }
         };
         scene.world.integration_parameters.num_solver_iterations = c.solver_iterations;
+        scene.world.integration_parameters.num_internal_pgs_iterations = c.pgs_iterations;
         let jp = &var.plan.joints[handle.joint];
         let (init_angle, target_angle) = switch_range(jp.lower, jp.upper, c.target_fraction);
         let object_top = var

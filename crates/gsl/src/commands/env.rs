@@ -57,26 +57,50 @@ pub struct TaskArgs {
     /// Controller: pd_ee_delta_pose or pd_joint_delta_pos (Panda), pd_ee_delta_pos (fingertip).
     #[arg(long, value_name = "CONTROLLER", global = true)]
     pub controller: Option<String>,
+    /// Any other `[task]` key, as KEY=VALUE with a TOML value (repeatable), e.g.
+    /// `--task solver_iterations=1 --task reward='"sparse"'`; a bare word is a string.
+    #[arg(long = "task", value_name = "KEY=VALUE", global = true)]
+    pub set: Vec<String>,
 }
 
 impl TaskArgs {
     pub fn any(&self) -> bool {
-        self.agent.is_some() || self.obs.is_some() || self.controller.is_some()
+        self.agent.is_some() || self.obs.is_some() || self.controller.is_some() || !self.set.is_empty()
     }
 
     /// The flags as a config table (`{task = {agent = .., ..}}`), only those given.
-    pub fn overlay(&self) -> toml::Table {
+    pub fn overlay(&self) -> Result<toml::Table> {
         let mut task = toml::Table::new();
         for (k, v) in [("agent", &self.agent), ("obs", &self.obs), ("controller", &self.controller)] {
             if let Some(v) = v {
                 task.insert(k.into(), toml::Value::String(v.clone()));
             }
         }
+        for kv in &self.set {
+            let (key, value) = kv
+                .split_once('=')
+                .map(|(k, v)| (k.trim(), v.trim()))
+                .filter(|(k, _)| !k.is_empty())
+                .ok_or_else(|| {
+                    anyhow::anyhow!("--task {kv}: expected KEY=VALUE, e.g. solver_iterations=1")
+                })?;
+            // A TOML value (number, bool, quoted string, array), else the word as a string.
+            let value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(value.to_string()));
+            // Checked alone (every other key at its default) so that an error names this flag.
+            let alone = toml::Table::from_iter([(key.to_string(), value.clone())]);
+            toml::Value::Table(alone)
+                .try_into::<TaskConfig>()
+                .map_err(|e| anyhow::anyhow!("--task {kv}: {}", e.message()))?;
+            task.insert(key.to_string(), value);
+        }
         let mut t = toml::Table::new();
         if !task.is_empty() {
             t.insert("task".into(), toml::Value::Table(task));
         }
-        t
+        Ok(t)
     }
 
     /// The task config the flags ask for, over `base`, validated.
@@ -87,8 +111,8 @@ impl TaskArgs {
         struct TaskOnly {
             task: TaskConfig,
         }
-        let layered = crate::pipeline::config::layered(&TaskOnly { task: base.clone() }, self.overlay());
-        let task = layered.context("--agent/--obs/--controller")?.task;
+        let layered = crate::pipeline::config::layered(&TaskOnly { task: base.clone() }, self.overlay()?);
+        let task = layered.context("--agent/--obs/--controller/--task")?.task;
         task.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(task)
     }

@@ -52,7 +52,7 @@ impl RunArgs {
             Some(p) => crate::pipeline::config::read_toml(p)?,
             None => toml::Table::new(),
         };
-        crate::pipeline::config::merge_toml(&mut user, self.task.overlay());
+        crate::pipeline::config::merge_toml(&mut user, self.task.overlay()?);
         let what = self.config.as_ref().map_or("flags".to_string(), |p| p.display().to_string());
         let mut cfg = RunConfig::table_over(base, user).with_context(|| what)?;
         if let Some(s) = self.seed {

@@ -47,7 +47,7 @@ impl TrainConfig {
             Some(path) => read_toml(path)?,
             None => toml::Table::new(),
         };
-        merge_toml(&mut user, task.overlay());
+        merge_toml(&mut user, task.overlay()?);
         let what = path.map_or("flags".to_string(), |p| p.display().to_string());
         Self::from_table(user, env).with_context(|| what)
     }
