@@ -96,7 +96,7 @@ fn bad_input_is_a_clear_error() {
     std::fs::write(d.join("bad2.toml"), "[ppo]\nepochs = 0\n").unwrap();
     err(
         gsl(&["train", "--env", "pendulum", "--config", p(&d.join("bad2.toml")), "--out", p(&d.join("x"))]),
-        &["epochs must be between 1 and 10,000"],
+        &["[ppo] epochs = 0 must be between 1 and 10,000"],
     );
     err(
         gsl(&["train", "--env", "pendulum", "--out", p(&d.join("none")), "--resume"]),
