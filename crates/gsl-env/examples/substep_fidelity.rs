@@ -1,8 +1,7 @@
 //! Does a coarser physics step change the task? Runs the scripted expert on every faucet with
 //! the same seeds at the defaults (500 Hz: 25 substeps, ManiSkill2's rate; 4 solver
 //! iterations and 1 PGS sweep, rapier's) and at a candidate rate, solver iteration count and
-//! PGS count, and compares
-//! per-faucet success and the target joint's angle trajectory.
+//! PGS count, and compares per-faucet success and the target joint's angle trajectory.
 //! `cargo run --release -p gsl-env --example substep_fidelity -- <substeps> [episodes] [solver_iterations] [pgs_iterations]`
 
 use gsl_env::faucet::expert::Expert;
