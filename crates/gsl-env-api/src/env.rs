@@ -51,13 +51,6 @@ pub trait Env {
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError>;
 }
 
-/// The environment seed of episode `episode` (0, 1, …) of a seeded rollout: `gsl env rollout
-/// --seed S` runs episodes `rollout_episode_seed(S, 0..)`, and so does Python's
-/// `env.reset(seed=S)` followed by unseeded resets.
-pub fn rollout_episode_seed(seed: u64, episode: u64) -> u64 {
-    seed.wrapping_mul(1_000_003).wrapping_add(episode)
-}
-
 /// Checks an action's shape and values.
 pub fn check_action(action: &[f32], expected: usize) -> Result<(), EnvError> {
     if action.len() != expected {

@@ -7,5 +7,5 @@
 pub mod env;
 pub mod vec_env;
 
-pub use env::{check_action, rollout_episode_seed, Env, EnvError, Step, StepInfo};
+pub use env::{check_action, Env, EnvError, Step, StepInfo};
 pub use vec_env::{EpisodeStats, VecEnv, VecStep};

@@ -1,8 +1,13 @@
-//! Does a coarser physics step change the task? Runs the scripted expert on every faucet with
-//! the same seeds at the defaults (500 Hz: 25 substeps, ManiSkill2's rate; 4 solver
-//! iterations and 1 PGS sweep, rapier's) and at a candidate rate, solver iteration count and
-//! PGS count, and compares per-faucet success and the target joint's angle trajectory.
-//! `cargo run --release -p gsl-env --example substep_fidelity -- <substeps> [episodes] [solver_iterations] [pgs_iterations]`
+//! Does a cheaper physics step change the task? Runs the scripted expert on every faucet with
+//! the same seeds at the defaults (500 Hz: 25 substeps, ManiSkill2's rate; rapier's 4 solver
+//! iterations of 1 PGS sweep each) and at each candidate, and compares per-faucet success and
+//! the target joint's angle trajectory.
+//!
+//! `cargo run --release -p gsl-env --example substep_fidelity -- <episodes> <candidate>...`
+//! with each candidate `SUBSTEPSxSOLVERxPGS`, e.g. `25x1x25` (500 Hz, one solver iteration of
+//! 25 PGS sweeps: the shape of ManiSkill2's PhysX setting, 25 position iterations per 500 Hz
+//! step) or `25x8x1` (is the default itself converged?). The reference runs once. Each faucet's
+//! row goes to stderr as it finishes, the table and summary to stdout.
 
 use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
@@ -25,53 +30,99 @@ fn trajectory(suite: &Arc<FaucetSuite>, task: &TaskConfig, v: usize, seed: u64) 
     (false, angles)
 }
 
+fn parse_candidate(s: &str, reference: &TaskConfig) -> Result<TaskConfig, String> {
+    let parts: Vec<usize> =
+        s.split('x').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("{s}: {e}"))?;
+    match parts[..] {
+        [substeps, solver_iterations, pgs_iterations] => {
+            Ok(TaskConfig { substeps, solver_iterations, pgs_iterations, ..reference.clone() })
+        }
+        _ => Err(format!("{s}: a candidate is SUBSTEPSxSOLVERxPGS, e.g. 25x1x25")),
+    }
+}
+
+fn label(t: &TaskConfig) -> String {
+    format!("{}x{}x{}", t.substeps, t.solver_iterations, t.pgs_iterations)
+}
+
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let candidate: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
-    let episodes: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let args: Vec<String> = std::env::args().skip(1).collect();
     let reference = TaskConfig::default();
-    let solver_iterations = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(reference.solver_iterations);
-    let pgs_iterations = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(reference.pgs_iterations);
-    let candidate =
-        TaskConfig { substeps: candidate, solver_iterations, pgs_iterations, ..reference.clone() };
+    let parsed = args.first().map(|s| s.parse::<u64>()).transpose();
+    let (episodes, candidates) = match (parsed, args.len()) {
+        (Ok(Some(e)), n) if n >= 2 && e > 0 => {
+            let c: Result<Vec<TaskConfig>, String> =
+                args[1..].iter().map(|s| parse_candidate(s, &reference)).collect();
+            match c {
+                Ok(c) => (e, c),
+                Err(msg) => {
+                    eprintln!("substep_fidelity: {msg}");
+                    std::process::exit(2);
+                }
+            }
+        }
+        _ => {
+            eprintln!("usage: substep_fidelity <episodes> <SUBSTEPSxSOLVERxPGS>...   e.g. 3 25x1x25 25x8x1");
+            std::process::exit(2);
+        }
+    };
     let suite = Arc::new(FaucetSuite::builtin(60, 0).expect("suite"));
-    let rows: Vec<(usize, f64, f64, f32)> = (0..suite.len())
+    let configs: Vec<TaskConfig> = std::iter::once(reference.clone()).chain(candidates).collect();
+    let start = std::time::Instant::now();
+    // rows[v][c] = (success rate, largest |angle - reference angle| over the episodes).
+    let rows: Vec<Vec<(f64, f32)>> = (0..suite.len())
         .into_par_iter()
         .map(|v| {
-            let (mut ok_ref, mut ok_c, mut worst) = (0, 0, 0.0f32);
-            for e in 0..episodes {
-                let (a, ta) = trajectory(&suite, &reference, v, e);
-                let (b, tb) = trajectory(&suite, &candidate, v, e);
-                ok_ref += usize::from(a);
-                ok_c += usize::from(b);
-                // Compare over the steps both ran (an earlier success ends one of them).
-                let d = ta.iter().zip(&tb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
-                worst = worst.max(d);
-            }
-            (v, ok_ref as f64 / episodes as f64, ok_c as f64 / episodes as f64, worst)
+            let runs: Vec<Vec<(bool, Vec<f32>)>> = configs
+                .iter()
+                .map(|t| (0..episodes).map(|e| trajectory(&suite, t, v, e)).collect())
+                .collect();
+            let row: Vec<(f64, f32)> = runs
+                .iter()
+                .map(|eps| {
+                    let ok = eps.iter().filter(|r| r.0).count() as f64 / episodes as f64;
+                    // Compare over the steps both ran (an earlier success ends one of them).
+                    let worst = eps
+                        .iter()
+                        .zip(&runs[0])
+                        .map(|(c, r)| c.1.iter().zip(&r.1).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max))
+                        .fold(0.0f32, f32::max);
+                    (ok, worst)
+                })
+                .collect();
+            let cells: Vec<String> =
+                row.iter().map(|(ok, d)| format!("{:>5.1}% ({d:.2} rad)", 100.0 * ok)).collect();
+            eprintln!(
+                "{} {}  [{:.0} s]",
+                suite.variations[v].id,
+                cells.join("  "),
+                start.elapsed().as_secs_f64()
+            );
+            row
         })
         .collect();
-    let close = rows.iter().filter(|r| r.3 < 0.05).count();
-    let same = rows.iter().filter(|r| r.1 == r.2).count();
-    for (v, a, b, d) in &rows {
+    let names: Vec<String> = configs.iter().map(label).collect();
+    println!("faucet  {}", names.iter().map(|n| format!("{n:>18}")).collect::<String>());
+    for (v, row) in rows.iter().enumerate() {
+        let cells: String = row.iter().map(|(ok, d)| format!("{:>9.1}% {d:>6.2}r", 100.0 * ok)).collect();
+        println!("{}  {cells}", suite.variations[v].id);
+    }
+    let n = rows.len();
+    for (c, name) in names.iter().enumerate() {
+        let mean = rows.iter().map(|r| r[c].0).sum::<f64>() / n as f64;
+        let at90 = rows.iter().filter(|r| r[c].0 >= 0.9).count();
+        let same = rows.iter().filter(|r| r[c].0 == r[0].0).count();
+        let better = rows.iter().filter(|r| r[c].0 > r[0].0).count();
+        let worse = rows.iter().filter(|r| r[c].0 < r[0].0).count();
+        let close = rows.iter().filter(|r| r[c].1 < 0.05).count();
+        let mut diffs: Vec<f32> = rows.iter().map(|r| r[c].1).collect();
+        diffs.sort_by(f32::total_cmp);
         println!(
-            "{} success 500 Hz {:>5.1}%  candidate {:>5.1}%  max |angle diff| {:.3} rad",
-            suite.variations[*v].id,
-            100.0 * a,
-            100.0 * b,
-            d
+            "{name}: mean expert success {:.1}%, {at90}/{n} faucets at >= 90%; against {}: same success on {same}, better {better}, worse {worse}; angle within 0.05 rad on {close}, median largest difference {:.2} rad",
+            100.0 * mean,
+            names[0],
+            diffs[n / 2]
         );
     }
-    let mean = |f: fn(&(usize, f64, f64, f32)) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
-    println!(
-        "{} substeps, {} solver iterations, {} PGS vs {}, {}, {}: mean success {:.1}% vs {:.1}%; same success on {same}/60 faucets; angle within 0.05 rad on {close}/60",
-        candidate.substeps,
-        candidate.solver_iterations,
-        candidate.pgs_iterations,
-        reference.substeps,
-        reference.solver_iterations,
-        reference.pgs_iterations,
-        100.0 * mean(|r| r.2),
-        100.0 * mean(|r| r.1)
-    );
+    println!("{episodes} episodes per faucet, {:.0} s", start.elapsed().as_secs_f64());
 }

@@ -14,4 +14,4 @@ pub mod urdf_xml;
 // The interface lives in `gsl-env-api` (learners depend on it alone); its paths stay reachable
 // from here.
 pub use gsl_env_api::{env, vec_env};
-pub use gsl_env_api::{rollout_episode_seed, Env, EnvError, EpisodeStats, Step, StepInfo, VecEnv, VecStep};
+pub use gsl_env_api::{Env, EnvError, EpisodeStats, Step, StepInfo, VecEnv, VecStep};

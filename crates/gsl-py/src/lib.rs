@@ -88,8 +88,7 @@ impl FaucetEnv {
         episode: u64,
         variation: usize,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let obs =
-            self.env.reset(gsl_env::rollout_episode_seed(seed, episode), variation).map_err(value_error)?;
+        let obs = self.env.reset(gsl_seed::rollout_episode(seed, episode), variation).map_err(value_error)?;
         self.expert.reset();
         Ok(PyArray1::from_vec(py, obs))
     }

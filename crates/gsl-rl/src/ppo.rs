@@ -233,7 +233,7 @@ pub struct Ppo {
 }
 
 fn rng_for(seed: u64, update: u64, purpose: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(purpose + 1));
+    let mut rng = ChaCha8Rng::seed_from_u64(gsl_seed::indexed(seed, purpose + 1));
     rng.set_stream(update);
     rng
 }

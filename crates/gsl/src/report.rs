@@ -139,7 +139,7 @@ fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
                 return Ok(None);
             }
             let (agent, _) = gsl_rl::checkpoint::load_agent(&layout::phase_dir(dir, phase))?;
-            let seed = crate::training::eval_episode_seed(view.cfg.seed, v, 0);
+            let seed = gsl_seed::eval_episode(view.cfg.seed, v, 0);
             let mut act = crate::training::eval_policy(&agent, view.cfg.eval.mode, seed);
             let camera = crate::video::CameraChoice::Closeup;
             let (frames, _) =

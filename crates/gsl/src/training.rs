@@ -227,15 +227,6 @@ pub enum EvalMode {
     Stochastic,
 }
 
-/// Success rate of the policy on each variation over `episodes` seeded episodes in both modes
-/// (episode e of variation v uses env seed hash(seed, v, e) in both; sampled actions draw from a
-/// stream of the same seed), variations in parallel. `mode` picks the headline `success_rate`.
-/// The environment seed of evaluation episode `e` of variation `v` (both modes use it; its
-/// sampled actions draw from stream 1 of a generator seeded with it).
-pub fn eval_episode_seed(seed: u64, v: usize, e: u64) -> u64 {
-    seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e
-}
-
 /// How a policy acts in evaluation episode `episode_seed`: its mean action, or actions sampled
 /// from stream 1 of a generator seeded with the episode's seed (so `gsl render` and the report
 /// show the very episodes `gsl eval` counts).
@@ -253,6 +244,10 @@ pub fn eval_policy(
     }
 }
 
+/// Success rate of the policy on each variation over `episodes` seeded episodes in both modes
+/// (episode e of variation v uses env seed `gsl_seed::eval_episode(seed, v, e)` in both;
+/// sampled actions draw from a stream of the same seed), variations in parallel. `mode` picks
+/// the headline `success_rate`.
 pub fn evaluate(
     agent: &gsl_rl::Agent,
     suite: Arc<FaucetSuite>,
@@ -269,7 +264,7 @@ pub fn evaluate(
             let mut run_mode = |m: EvalMode| -> Result<ModeEval> {
                 let (mut ok, mut ret) = (0u64, 0.0f64);
                 for e in 0..episodes {
-                    let episode_seed = eval_episode_seed(seed, v, e);
+                    let episode_seed = gsl_seed::eval_episode(seed, v, e);
                     let mut act = eval_policy(agent, m, episode_seed);
                     let mut obs = env.reset(episode_seed, v)?;
                     loop {

@@ -80,8 +80,7 @@ fn file_stem_for(link: &str) -> String {
     if safe == link && !safe.is_empty() {
         return safe;
     }
-    let h =
-        link.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    let h = gsl_seed::fingerprint(link.as_bytes());
     format!("{safe}-{:08x}", h as u32)
 }
 

@@ -239,7 +239,7 @@ pub fn rollout(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (mut successes, mut total_return, mut total_len) = (0u64, 0.0f64, 0u64);
     for e in 0..episodes {
-        env.reset(gsl_env::rollout_episode_seed(seed, e), variation)?;
+        env.reset(gsl_seed::rollout_episode(seed, e), variation)?;
         let mut expert = Expert::default();
         loop {
             let action = match policy {

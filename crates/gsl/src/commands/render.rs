@@ -1,7 +1,7 @@
 //! `gsl render`: a policy's episodes on one variation as an animated GIF (or PNG frames).
 
 use super::env::{RolloutPolicy, SuiteArgs, TaskArgs};
-use crate::training::{eval_episode_seed, eval_policy, EvalMode};
+use crate::training::{eval_policy, EvalMode};
 use crate::video::{record_episode, CameraChoice};
 use anyhow::{bail, Result};
 use gsl_env::faucet::expert::Expert;
@@ -89,12 +89,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let (frames, success) = match &policy {
             Policy::Trained(agent, _) => {
                 // The seeds `gsl eval` uses: this is the episode it counted.
-                let seed = eval_episode_seed(args.seed, variation, e);
+                let seed = gsl_seed::eval_episode(args.seed, variation, e);
                 let mut act = eval_policy(agent, args.mode, seed);
                 record_episode(&mut env, seed, variation, args.camera, args.size, every, |_, obs| act(obs))?
             }
             Policy::Scripted(p, _) => {
-                let seed = gsl_env::rollout_episode_seed(args.seed, e);
+                let seed = gsl_seed::rollout_episode(args.seed, e);
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
                 let mut expert = Expert::default();
                 let p = *p;

@@ -670,21 +670,6 @@ pub fn merge_toml(base: &mut toml::Table, user: toml::Table) {
     }
 }
 
-/// FNV-1a, 64-bit: a fixed, dependency-free fingerprint of short bytes (std's hasher may
-/// change between Rust releases). Not for security.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
-}
-
-/// A named, independent seed derived from the run's root seed (FNV-1a of the name, mixed by
-/// SplitMix64), so adding a phase never shifts another's stream.
-pub fn stream_seed(root: u64, name: &str) -> u64 {
-    let mut z = root ^ fnv1a(name.as_bytes());
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 /// A config as TOML text, every f32 value written as its shortest decimal (`gamma = 0.99`, not
 /// the `0.9900000095367432` of the same f32 widened to f64). The one writer of config files
 /// (`gsl run`, `gsl train`, `--print-config`); reading the text back gives the same config.
@@ -765,13 +750,6 @@ mod tests {
         let c = RunConfig::parse_over(RunConfig::preset(Preset::Quick), "[partition]\nk = 2\n").unwrap();
         assert_eq!(c.partition.k, 2);
         assert_eq!(c.suite.size, 20);
-    }
-
-    #[test]
-    fn stream_seeds_differ_by_name_and_root() {
-        assert_ne!(stream_seed(0, "specialist-0"), stream_seed(0, "specialist-1"));
-        assert_ne!(stream_seed(0, "generalist"), stream_seed(1, "generalist"));
-        assert_eq!(stream_seed(7, "eval"), stream_seed(7, "eval"));
     }
 
     #[test]

@@ -557,7 +557,7 @@ enum Stage {
 /// arm's intervals are seeded by stage, mode and statistic only (common random numbers across
 /// arms: the same cells give the same interval); a difference by its name.
 fn interval_seed(name: &str) -> u64 {
-    super::config::stream_seed(0x5EED, name)
+    gsl_seed::stream(0x5EED, name)
 }
 
 fn interval(c: &[Cell], stat: Statistic, name: &str) -> Option<Interval> {

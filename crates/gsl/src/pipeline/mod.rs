@@ -26,7 +26,7 @@ use crate::features::{compute as compute_features, object_surface, Geometry};
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::training::{evaluate, train_loop, Demos, LoopExtras, Plateau, VariationEval};
 use anyhow::{bail, Context, Result};
-use config::{stream_seed, GroupsFrom, RunConfig, Selection};
+use config::{GroupsFrom, RunConfig, Selection};
 use gsl_env::faucet::{FaucetSuite, TurnFaucet};
 use gsl_env::VecEnv;
 use gsl_partition::{PartitionConfig, Points};
@@ -57,7 +57,7 @@ struct Marker {
 
 /// The marker's fingerprint of `config.toml`.
 fn config_hash(text: &str) -> String {
-    format!("{:016x}", config::fnv1a(text.as_bytes()))
+    format!("{:016x}", gsl_seed::fingerprint(text.as_bytes()))
 }
 
 /// Whether `dir` holds nothing but its lock file.
@@ -234,7 +234,7 @@ impl Run {
         }
         let dir = self.phase_dir(name);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let seed = stream_seed(self.cfg.seed, &name.name());
+        let seed = gsl_seed::stream(self.cfg.seed, &name.name());
         let mut venv = self.venv(variations.clone(), seed)?;
         let mut ppo = if gsl_rl::checkpoint::has_checkpoint(&dir) {
             let (ppo, _, damaged) = Ppo::load_resumable(&dir)?;
@@ -283,7 +283,7 @@ impl Run {
 
     fn eval_seed(&self) -> u64 {
         // One seed for every evaluation, so the tables compare on the same episodes.
-        stream_seed(self.cfg.seed, "eval")
+        gsl_seed::stream(self.cfg.seed, "eval")
     }
 
     fn eval_phase(&self, name: Phase, policy: Phase, cfg: &config::EvalConfig) -> Result<EvalTable> {
@@ -398,7 +398,7 @@ impl Run {
         let pcfg = PartitionConfig {
             method: p.method,
             k: p.k,
-            seed: stream_seed(self.cfg.seed, "partition"),
+            seed: gsl_seed::stream(self.cfg.seed, "partition"),
             normalize: p.normalize,
             pca_dims: (p.pca_dims > 0).then_some(p.pca_dims.min(d).min(n)),
             n_init: p.n_init,
@@ -479,8 +479,13 @@ impl Run {
                 (var.id.clone(), Geometry::Surface(object_surface(&var.object)))
             })
             .collect();
-        let feats =
-            compute_features(&objects, p.encoder, None, p.points, stream_seed(self.cfg.seed, "features"))?;
+        let feats = compute_features(
+            &objects,
+            p.encoder,
+            None,
+            p.points,
+            gsl_seed::stream(self.cfg.seed, "features"),
+        )?;
         Ok(feats.into_iter().map(|f| f.into_iter().map(f64::from).collect()).collect())
     }
 
@@ -647,14 +652,14 @@ impl Run {
             }
         }
         let d = &self.cfg.demos;
-        let seed = stream_seed(self.cfg.seed, "demos");
+        let seed = gsl_seed::stream(self.cfg.seed, "demos");
         self.progress.say(&format!("demos: up to {} successful episodes per variation", d.per_variation));
         let sets: Vec<DemoSet> = (0..self.suite.len())
             .into_par_iter()
             .map(|v| {
                 let agent = &agents[&sources[v]];
                 let mut env = TurnFaucet::new(self.suite.clone(), self.cfg.task.clone());
-                let vseed = seed ^ (v as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let vseed = gsl_seed::indexed(seed, v as u64);
                 collect_successes(&mut env, v, d.per_variation, d.max_episodes, vseed, |_, obs, _| {
                     agent.act_deterministic(obs)
                 })
