@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# PPO on a cheaper physics step: the experiment's generalist (examples/experiment-panda-20.toml:
+# 20 faucets, 300k steps, 20 evaluation episodes per faucet in both modes) for seeds 0-2 with
+# [task] substeps / solver_iterations / pgs_iterations set, each run stopped once its
+# evaluation is written. Compare with the experiment's generalist records (the default physics).
+#   bash docs/results/physics-fidelity/ppo-generalists.sh 10 1 25    # -> runs/physics-10x1x25/
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+substeps=$1 solver=$2 pgs=$3
+out=runs/physics-${substeps}x${solver}x${pgs}
+mkdir -p "$out"
+{ cat examples/experiment-panda-20.toml
+  printf '\n[task]\nsubsteps = %s\nsolver_iterations = %s\npgs_iterations = %s\n' "$substeps" "$solver" "$pgs"; } > "$out/config.toml"
+gsl=${GSL:-target/release/gsl}
+for s in 0 1 2; do
+  d=$out/seed-$s
+  RAYON_NUM_THREADS=${THREADS:-1} "$gsl" run --preset paper --config "$out/config.toml" --seed "$s" --run-dir "$d" --jobs 1 > "$out/log-seed-$s.txt" 2>&1 &
+  pid=$!
+  while kill -0 "$pid" 2>/dev/null; do
+    if [ -e "$d/phases/partition" ]; then kill "$pid"; break; fi
+    sleep 5
+  done
+  wait "$pid" || true
+  grep "^eval (" "$out/log-seed-$s.txt"
+done
