@@ -35,7 +35,9 @@ fn parse_candidate(s: &str, reference: &TaskConfig) -> Result<TaskConfig, String
         s.split('x').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("{s}: {e}"))?;
     match parts[..] {
         [substeps, solver_iterations, pgs_iterations] => {
-            Ok(TaskConfig { substeps, solver_iterations, pgs_iterations, ..reference.clone() })
+            let t = TaskConfig { substeps, solver_iterations, pgs_iterations, ..reference.clone() };
+            t.validate().map_err(|e| format!("{s}: {e}"))?;
+            Ok(t)
         }
         _ => Err(format!("{s}: a candidate is SUBSTEPSxSOLVERxPGS, e.g. 25x1x25")),
     }
