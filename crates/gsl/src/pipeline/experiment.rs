@@ -615,17 +615,26 @@ pub fn summarise(
     let (pcd, rnd, rnd2) =
         (format!("balanced-greedy-{k}"), format!("random-{k}"), format!("random-{}", 2 * k));
     let paper = |v: f64| (k == 4).then_some(v);
-    let gsl_arms: Vec<&ArmSummary> = arms
-        .iter()
-        .filter(|a| {
-            a.arm.parse::<Arm>().is_ok_and(|arm| !matches!(arm, Arm::Continued { .. }) && arm.k() == k)
-        })
-        .collect();
-    let best = gsl_arms
-        .iter()
-        .filter_map(|a| a.specialists_deterministic.map(|i| (a.arm.clone(), i.estimate)))
-        .max_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(n, _)| n);
+    // The best GSL arm at a budget of kb specialists: the arm a user would pick, against the
+    // continued generalist given the same total steps (kb × specialist steps).
+    let best_at = |kb: usize| {
+        arms.iter()
+            .filter(|a| {
+                a.arm.parse::<Arm>().is_ok_and(|arm| !matches!(arm, Arm::Continued { .. }) && arm.k() == kb)
+            })
+            .filter_map(|a| a.specialists_deterministic.map(|i| (a.arm.clone(), i.estimate)))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(n, _)| n)
+    };
+    // Every budget a continued arm was run at, the config's k first.
+    let mut budgets = vec![k];
+    for a in &arms {
+        if let Ok(Arm::Continued { k: kb, .. }) = a.arm.parse::<Arm>() {
+            if !budgets.contains(&kb) {
+                budgets.push(kb);
+            }
+        }
+    }
     let mut pairs: Vec<(String, String, String, Stage, Option<f64>)> = vec![
         (format!("PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Specialists, paper(0.827 - 0.756)),
         (
@@ -659,9 +668,11 @@ pub fn summarise(
             None,
         ),
     ];
-    if let Some(b) = &best {
-        for c in [format!("continued-selected-{k}"), format!("continued-all-{k}")] {
-            pairs.push((format!("best GSL arm ({b}) − {c}"), b.clone(), c, Stage::Specialists, None));
+    for kb in budgets {
+        if let Some(b) = best_at(kb) {
+            for c in [format!("continued-selected-{kb}"), format!("continued-all-{kb}")] {
+                pairs.push((format!("best GSL arm ({b}) − {c}"), b.clone(), c, Stage::Specialists, None));
+            }
         }
     }
     pairs.extend([
@@ -878,4 +889,67 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         s.push('\n');
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One seed's record of `arm` with the given mean-action success per faucet.
+    fn record(arm: &str, k: usize, success: &[f64]) -> ArmRecord {
+        let modes = |v: f64| Modes { deterministic: v, stochastic: v };
+        ArmRecord {
+            arm: arm.into(),
+            seed: 0,
+            root_seed: 0,
+            grouping: "test".into(),
+            group_sizes: vec![success.len()],
+            specialist_success: vec![modes(0.0)],
+            faucets: success
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| FaucetScore {
+                    id: format!("faucet-{i:04}"),
+                    family: None,
+                    group: 0,
+                    generalist: modes(0.0),
+                    specialist: modes(v),
+                    finetuned: None,
+                })
+                .collect(),
+            steps_each: 100,
+            steps_total: 100 * k as u64,
+            finetune_steps: None,
+            finetuned_all: None,
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn each_continued_generalist_meets_the_best_arm_of_its_own_budget() {
+        let mut cfg = RunConfig::default();
+        cfg.partition.k = 4;
+        let records = vec![
+            record("random-4", 4, &[0.2, 0.4]),
+            record("balanced-greedy-4", 4, &[0.1, 0.1]),
+            record("random-8", 8, &[0.6, 0.8]),
+            record("continued-selected-4", 4, &[0.3, 0.3]),
+            record("continued-selected-8", 8, &[0.5, 0.5]),
+        ];
+        let results = summarise(&cfg, Vec::new(), records);
+        let diff = |name: &str| {
+            results.differences.iter().find(|d| d.name == name).unwrap_or_else(|| {
+                panic!("no '{name}' in {:?}", results.differences.iter().map(|d| &d.name).collect::<Vec<_>>())
+            })
+        };
+        // random-8's 800 steps against the continued generalist's 800, not its 400.
+        let at8 = diff("best GSL arm (random-8) − continued-selected-8");
+        assert!((at8.deterministic.unwrap().estimate - 0.2).abs() < 1e-9);
+        let at4 = diff("best GSL arm (random-4) − continued-selected-4");
+        assert!((at4.deterministic.unwrap().estimate - 0.0).abs() < 1e-9);
+        assert!(!results
+            .differences
+            .iter()
+            .any(|d| d.name == "best GSL arm (random-8) − continued-selected-4"));
+    }
 }
