@@ -10,7 +10,7 @@
 use super::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope, Selection};
 use super::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
 use super::progress::Progress;
-use super::stats::{bootstrap, paired, Cell, Interval, Statistic, RESAMPLES};
+use super::stats::{bootstrap, paired, pearson, spearman, Cell, Interval, Statistic, RESAMPLES};
 use super::{read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, SuccessStats, DONE_FILE};
 use crate::features::Encoder;
 use crate::fsio::{read_json, write_atomic, write_json};
@@ -18,6 +18,7 @@ use crate::training::VariationEval;
 use anyhow::{bail, Context, Result};
 use gsl_partition::Method;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -109,7 +110,37 @@ pub struct ExperimentResults {
     pub generalists: Vec<GeneralistRecord>,
     pub arms: Vec<ArmSummary>,
     pub differences: Vec<Difference>,
+    /// Phase 2, one row per fine-tuned arm and seed (the λ0 = 0 control included).
+    pub finetune: Vec<FinetuneRow>,
+    /// Does specialist success predict fine-tune success (the paper's claim)? Over the DAPG
+    /// fine-tunes (not the control), mean action.
+    pub finetune_prediction: Option<Prediction>,
     pub records: Vec<ArmRecord>,
+}
+
+/// What one arm's specialists reached on the selected faucets and what its fine-tuned
+/// generalist kept, there and over every faucet.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FinetuneRow {
+    pub arm: String,
+    pub seed: u64,
+    pub specialists: Modes,
+    pub finetuned: Modes,
+    pub finetuned_all: Option<Modes>,
+}
+
+/// Correlations between specialist and fine-tuned success (mean action): over (arm, seed,
+/// faucet) cells, and over the arms' means (rank).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Prediction {
+    pub cells: usize,
+    pub pearson_cells: f64,
+    /// The same after subtracting each (seed, faucet)'s mean over the arms: whether the arm
+    /// whose specialist did better there also fine-tunes better there, with how easy the
+    /// faucet is taken out.
+    pub pearson_within_faucet: f64,
+    pub rows: usize,
+    pub spearman_rows: f64,
 }
 
 /// An arm's intervals over its seeds and selected faucets.
@@ -715,7 +746,73 @@ pub fn summarise(
         let stage = if stage == Stage::Finetuned { "fine-tuned" } else { "specialists" }.to_string();
         differences.push(Difference { name, a, b, stage, deterministic: d, stochastic: st, paper });
     }
-    ExperimentResults { resamples: RESAMPLES, generalists, arms, differences, records }
+    let (finetune, finetune_prediction) = phase2(&records);
+    ExperimentResults {
+        resamples: RESAMPLES,
+        generalists,
+        arms,
+        differences,
+        finetune,
+        finetune_prediction,
+        records,
+    }
+}
+
+/// Phase 2's rows and the correlation of specialist with fine-tuned success.
+fn phase2(records: &[ArmRecord]) -> (Vec<FinetuneRow>, Option<Prediction>) {
+    let mean = |r: &ArmRecord, f: &dyn Fn(&FaucetScore) -> Option<Modes>| -> Option<Modes> {
+        let v: Vec<Modes> = r.faucets.iter().map(f).collect::<Option<_>>()?;
+        let n = v.len().max(1) as f64;
+        Some(Modes {
+            deterministic: v.iter().map(|m| m.deterministic).sum::<f64>() / n,
+            stochastic: v.iter().map(|m| m.stochastic).sum::<f64>() / n,
+        })
+    };
+    let mut rows = Vec::new();
+    let (mut cells, mut means) = (Vec::new(), Vec::new());
+    for r in records {
+        let (Some(specialists), Some(finetuned)) =
+            (mean(r, &|f| Some(f.specialist)), mean(r, &|f| f.finetuned))
+        else {
+            continue;
+        };
+        rows.push(FinetuneRow {
+            arm: r.arm.clone(),
+            seed: r.seed,
+            specialists,
+            finetuned,
+            finetuned_all: r.finetuned_all,
+        });
+        if r.arm.ends_with(CONTROL_SUFFIX) {
+            continue;
+        }
+        means.push((specialists.deterministic, finetuned.deterministic));
+        cells.extend(r.faucets.iter().filter_map(|f| {
+            Some(((r.seed, f.id.clone()), (f.specialist.deterministic, f.finetuned?.deterministic)))
+        }));
+    }
+    let mut by_faucet: BTreeMap<&(u64, String), Vec<(f64, f64)>> = BTreeMap::new();
+    for (key, v) in &cells {
+        by_faucet.entry(key).or_default().push(*v);
+    }
+    let centred: Vec<(f64, f64)> = by_faucet
+        .values()
+        .filter(|v| v.len() > 1)
+        .flat_map(|v| {
+            let n = v.len() as f64;
+            let (mx, my) = (v.iter().map(|p| p.0).sum::<f64>() / n, v.iter().map(|p| p.1).sum::<f64>() / n);
+            v.iter().map(move |&(x, y)| (x - mx, y - my))
+        })
+        .collect();
+    let cells: Vec<(f64, f64)> = cells.into_iter().map(|(_, v)| v).collect();
+    let prediction = (means.len() >= 2).then(|| Prediction {
+        cells: cells.len(),
+        pearson_cells: pearson(&cells),
+        pearson_within_faucet: pearson(&centred),
+        rows: means.len(),
+        spearman_rows: spearman(&means),
+    });
+    (rows, prediction)
 }
 
 fn pct(x: f64) -> String {
@@ -835,6 +932,28 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         );
     }
     s.push_str("\n\"Best GSL arm\" is picked after the fact (largest mean-action mean), so its difference is optimistic.\n");
+    if !res.finetune.is_empty() {
+        s.push_str("\n## Phase 2: specialists and the fine-tuned generalist\n\n| arm | seed | specialists on the selected faucets, mean action / sampled | fine-tuned there | fine-tuned on every faucet |\n|---|---|---|---|---|\n");
+        let both = |m: &Modes| format!("{} / {}", pct(m.deterministic), pct(m.stochastic));
+        for r in &res.finetune {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                r.arm,
+                r.seed,
+                both(&r.specialists),
+                both(&r.finetuned),
+                r.finetuned_all.as_ref().map_or("-".into(), both)
+            );
+        }
+        if let Some(p) = &res.finetune_prediction {
+            let _ = writeln!(
+                s,
+                "\nDoes specialist success predict fine-tune success (DAPG fine-tunes, mean action)? Pearson r over {} (arm, seed, faucet) cells: {:.2} (much of it how easy each faucet is); {:.2} within faucets (each cell less its faucet's mean over the arms); Spearman ρ over the {} arms' means: {:.2}. Descriptive, no interval: the arms share their seed's generalist and selection.",
+                p.cells, p.pearson_cells, p.pearson_within_faucet, p.rows, p.spearman_rows
+            );
+        }
+    }
     s.push_str("\n## Groups and their specialists (the paper's Table 3)\n\n| arm | seed | grouping | group sizes | success per specialist, mean action | sampled |\n|---|---|---|---|---|---|\n");
     for r in &res.records {
         let join = |f: &dyn Fn(&Modes) -> f64| {
@@ -951,5 +1070,33 @@ mod tests {
             .differences
             .iter()
             .any(|d| d.name == "best GSL arm (random-8) − continued-selected-4"));
+    }
+
+    #[test]
+    fn phase_two_correlates_the_dapg_fine_tunes_and_leaves_the_control_out() {
+        let tuned = |arm: &str, spec: &[f64], fine: &[f64]| {
+            let mut r = record(arm, 4, spec);
+            for (f, &v) in r.faucets.iter_mut().zip(fine) {
+                f.finetuned = Some(Modes { deterministic: v, stochastic: v });
+            }
+            r
+        };
+        // Within each faucet the better specialist fine-tunes better; the control (no demos)
+        // would break that if it were counted.
+        let records = vec![
+            tuned("random-4", &[0.1, 0.5], &[0.0, 0.4]),
+            tuned("balanced-greedy-4", &[0.3, 0.7], &[0.2, 0.6]),
+            tuned("balanced-greedy-4.ppo-finetune", &[0.3, 0.7], &[0.9, 0.0]),
+            record("random-8", 8, &[0.9, 0.9]),
+        ];
+        let (rows, p) = phase2(&records);
+        assert_eq!(
+            rows.iter().map(|r| r.arm.as_str()).collect::<Vec<_>>(),
+            ["random-4", "balanced-greedy-4", "balanced-greedy-4.ppo-finetune"]
+        );
+        let p = p.unwrap();
+        assert_eq!((p.cells, p.rows), (4, 2));
+        assert!((p.pearson_within_faucet - 1.0).abs() < 1e-9, "{p:?}");
+        assert!((p.spearman_rows - 1.0).abs() < 1e-9);
     }
 }

@@ -106,6 +106,48 @@ pub fn paired(a: &[Cell], b: &[Cell]) -> Vec<Cell> {
         .collect()
 }
 
+/// Pearson's correlation of paired values (NaN for fewer than two pairs or no spread).
+/// Written here: ten lines, and the crates that have it (statrs) do not pair it with ranks.
+pub fn pearson(pairs: &[(f64, f64)]) -> f64 {
+    let n = pairs.len() as f64;
+    let (mx, my) = (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for &(x, y) in pairs {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx) * (x - mx);
+        syy += (y - my) * (y - my);
+    }
+    if pairs.len() < 2 || sxx == 0.0 || syy == 0.0 {
+        return f64::NAN;
+    }
+    sxy / (sxx * syy).sqrt()
+}
+
+/// Spearman's rank correlation: Pearson's on the ranks, ties given their mean rank (as
+/// `scipy.stats.spearmanr`).
+pub fn spearman(pairs: &[(f64, f64)]) -> f64 {
+    fn ranks(v: &[f64]) -> Vec<f64> {
+        let mut order: Vec<usize> = (0..v.len()).collect();
+        order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < order.len() {
+            let mut j = i;
+            while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+                j += 1;
+            }
+            for &k in &order[i..=j] {
+                r[k] = (i + j) as f64 / 2.0 + 1.0;
+            }
+            i = j + 1;
+        }
+        r
+    }
+    let rx = ranks(&pairs.iter().map(|p| p.0).collect::<Vec<_>>());
+    let ry = ranks(&pairs.iter().map(|p| p.1).collect::<Vec<_>>());
+    pearson(&rx.into_iter().zip(ry).collect::<Vec<_>>())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -147,6 +189,17 @@ mod tests {
         // Seeds of the same faucet agree, so the spread is the faucets' alone: with 8 faucets the
         // mean's standard error is about sd/sqrt(8) = 0.13, a 95% interval about ±0.25.
         assert!((a.high - a.low) > 0.3 && (a.high - a.low) < 0.7, "{a:?}");
+    }
+
+    #[test]
+    fn correlations_match_scipy() {
+        // scipy.stats.pearsonr / spearmanr of x = [1, 2, 3, 4, 5], y = [2, 1, 4, 3, 5]: 0.8 and
+        // 0.8; with a tie, y = [1, 1, 2, 3, 3]: spearmanr 0.9486832980505138.
+        let xy = |y: [f64; 5]| [1.0, 2.0, 3.0, 4.0, 5.0].into_iter().zip(y).collect::<Vec<_>>();
+        assert!((pearson(&xy([2.0, 1.0, 4.0, 3.0, 5.0])) - 0.8).abs() < 1e-12);
+        assert!((spearman(&xy([2.0, 1.0, 4.0, 3.0, 5.0])) - 0.8).abs() < 1e-12);
+        assert!((spearman(&xy([1.0, 1.0, 2.0, 3.0, 3.0])) - 0.948_683_298_050_513_8).abs() < 1e-12);
+        assert!(pearson(&xy([1.0; 5])).is_nan() && pearson(&[(1.0, 2.0)]).is_nan());
     }
 
     #[test]
