@@ -259,6 +259,26 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         !restored.join("seeds/seed-1/shared/phases/generalist").exists(),
         "a finished seed trained again"
     );
+    // The arm lists may grow between invocations: an arm added to the config runs on the
+    // seed's existing generalist, and a resume without --config keeps the longer list.
+    let more = dir.path().join("more.toml");
+    std::fs::write(
+        &more,
+        std::fs::read_to_string(&cfg)
+            .unwrap()
+            .replace("\"continued-selected-2\"]\nseeds", "\"continued-selected-2\", \"random-3\"]\nseeds"),
+    )
+    .unwrap();
+    let before = gen(0);
+    ok(gsl().args(["experiment", "--config", p(&more), "--run-dir", p(&exp), "--quiet"]).output().unwrap());
+    assert!(exp.join("results/random-3/seed-0.json").exists(), "the added arm did not run");
+    assert!(!exp.join("results/random-3/seed-1.json").exists());
+    assert_eq!(gen(0), before, "the generalist trained again");
+    let out = ok(gsl().args(["experiment", "--run-dir", p(&exp), "--quiet"]).output().unwrap());
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("| random-3 | 1 |"),
+        "the resume forgot the added arm"
+    );
     // Records of another config are refused.
     let other = dir.path().join("other.toml");
     std::fs::write(

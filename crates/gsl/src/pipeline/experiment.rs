@@ -270,17 +270,20 @@ pub fn run_experiment(
             run.cfg.executor.kind = e;
         }
     };
+    let requested_arms = requested.as_ref().map(|r| r.experiment.clone());
     let mut first = Run::open(&seed_dir(dir, 0).join("shared"), requested, progress.clone())?;
     overrides(&mut first);
-    let base = first.cfg.clone();
-    let arms = base.arms()?;
+    let mut base = first.cfg.clone();
     let results = dir.join(RESULTS_DIR);
     std::fs::create_dir_all(&results)?;
     // Records restored from a committed copy must come from the same experiment: the same run
     // config in everything but the arm lists and the executor.
     let saved = results.join(super::CONFIG_FILE);
-    if let Ok(text) = std::fs::read_to_string(&saved) {
-        let theirs = RunConfig::parse_saved(&text).with_context(|| saved.display().to_string())?;
+    let theirs = match std::fs::read_to_string(&saved) {
+        Ok(text) => Some(RunConfig::parse_saved(&text).with_context(|| saved.display().to_string())?),
+        Err(_) => None,
+    };
+    if let Some(theirs) = &theirs {
         if !theirs.same_run(&base) {
             bail!(
                 "{} holds the records of another config (see {}); move them away or pick a new --run-dir",
@@ -289,6 +292,11 @@ pub fn run_experiment(
             );
         }
     }
+    // The arm lists belong to the experiment, not to a seed's run (whose saved config keeps the
+    // lists it started with): the config given now, else the experiment's own latest one.
+    base.experiment = requested_arms.or(theirs.map(|t| t.experiment)).unwrap_or(base.experiment);
+    base.validate()?;
+    let arms = base.arms()?;
     write_atomic(&saved, base.to_toml().as_bytes())?;
     let e = &base.experiment;
     progress.say(&format!(
