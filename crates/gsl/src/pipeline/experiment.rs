@@ -707,6 +707,14 @@ pub fn summarise(
             None,
         ),
     ];
+    // The paper's method against the rival explanation (more samples, no specialists).
+    pairs.push((
+        format!("PCD-{k} − continued-selected-{k}"),
+        pcd.clone(),
+        format!("continued-selected-{k}"),
+        Stage::Specialists,
+        None,
+    ));
     for kb in budgets {
         if let Some(b) = best_at(kb) {
             for c in [format!("continued-selected-{kb}"), format!("continued-all-{kb}")] {
