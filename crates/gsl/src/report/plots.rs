@@ -346,65 +346,74 @@ fn gallery(path: &Path, view: &RunView) -> Result<bool> {
 }
 
 /// `gsl experiment`'s picture: each arm's specialist success on the selected faucets with its
-/// 95% interval, mean action and sampled actions side by side.
+/// 95% interval, mean action and sampled actions side by side; arms down the side, as rliable
+/// draws interval estimates, so their names read horizontally.
 pub fn experiment_plot(path: &Path, res: &crate::pipeline::experiment::ExperimentResults) -> Result<()> {
     register_font();
     let tmp = path.with_extension("tmp.png");
-    let arms = &res.arms;
+    // A fine-tune control shares its specialists with the arm it controls: not an arm here.
+    let arms: Vec<_> =
+        res.arms.iter().filter(|a| !a.arm.ends_with(crate::pipeline::experiment::CONTROL_SUFFIX)).collect();
     let n = arms.len().max(1);
+    let name = |a: &crate::pipeline::experiment::ArmSummary| {
+        format!("{} ({} seed{})", a.arm, a.seeds, if a.seeds == 1 { "" } else { "s" })
+    };
+    let label_width = arms.iter().map(|a| name(a).len()).max().unwrap_or(8) as u32 * 7 + 10;
+    // Row of arm i: the first arm at the top.
+    let row = |i: usize| (n - 1 - i) as f64;
     {
-        let root = BitMapBackend::new(&tmp, ((160 + 90 * n as u32).max(640), 560)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, (label_width + 560, 140 + 44 * n as u32)).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
         let mut chart = ChartBuilder::on(&root)
             .caption("Success on the selected faucets, 95% intervals", ("sans-serif", 18))
             .margin(12)
-            .x_label_area_size(110)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.15)
+            .x_label_area_size(40)
+            .y_label_area_size(label_width)
+            // An empty band below the last arm holds the legend, so it covers no interval.
+            .build_cartesian_2d(0.0..1.0, -1.7..n as f64 - 0.5)
             .map_err(pe)?;
         chart
             .configure_mesh()
-            .x_labels(n)
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() > 1e-6 || i < 0.0 {
+            .y_labels(4 * (n + 2)) // dense enough to land on every integer row; the rest print empty
+            .y_label_formatter(&|y| {
+                let r = y.round();
+                if (y - r).abs() > 1e-6 || r < 0.0 || r as usize >= n {
                     return String::new();
                 }
-                arms.get(i as usize).map_or(String::new(), |a| a.arm.clone())
+                arms.get(n - 1 - r as usize).map_or(String::new(), |a| name(a))
             })
-            .x_label_style(("sans-serif", 12).into_font().transform(FontTransform::Rotate90))
-            .y_desc("specialists' success rate (the continued generalist for its arms)")
-            .disable_x_mesh()
+            .x_desc("specialists' success rate (the continued generalist's for its arms)")
+            .disable_y_mesh()
             .draw()
             .map_err(pe)?;
-        for (det, dx, color, label) in
-            [(true, -0.12, BLUE, "mean action"), (false, 0.12, RED, "sampled actions")]
+        for (det, dy, color, label) in
+            [(true, 0.12, BLUE, "mean action"), (false, -0.12, RED, "sampled actions")]
         {
             let pts: Vec<(f64, crate::pipeline::stats::Interval)> = arms
                 .iter()
                 .enumerate()
                 .filter_map(|(i, a)| {
                     let iv = if det { a.specialists_deterministic } else { a.specialists_stochastic };
-                    iv.map(|iv| (i as f64 + dx, iv))
+                    iv.map(|iv| (row(i) + dy, iv))
                 })
                 .collect();
             chart
-                .draw_series(pts.iter().filter(|(_, iv)| iv.low.is_finite()).flat_map(|&(x, iv)| {
-                    let w = 0.05;
+                .draw_series(pts.iter().filter(|(_, iv)| iv.low.is_finite()).flat_map(|&(y, iv)| {
+                    let h = 0.05;
                     [
-                        PathElement::new(vec![(x, iv.low), (x, iv.high)], color.stroke_width(2)),
-                        PathElement::new(vec![(x - w, iv.low), (x + w, iv.low)], color.stroke_width(2)),
-                        PathElement::new(vec![(x - w, iv.high), (x + w, iv.high)], color.stroke_width(2)),
+                        PathElement::new(vec![(iv.low, y), (iv.high, y)], color.stroke_width(2)),
+                        PathElement::new(vec![(iv.low, y - h), (iv.low, y + h)], color.stroke_width(2)),
+                        PathElement::new(vec![(iv.high, y - h), (iv.high, y + h)], color.stroke_width(2)),
                     ]
                 }))
                 .map_err(pe)?;
             chart
-                .draw_series(pts.iter().map(|&(x, iv)| Circle::new((x, iv.estimate), 4, color.filled())))
+                .draw_series(pts.iter().map(|&(y, iv)| Circle::new((iv.estimate, y), 4, color.filled())))
                 .map_err(pe)?
                 .label(label)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
         }
-        legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperRight)?;
+        legend_and_present(&mut chart, &root, SeriesLabelPosition::LowerRight)?;
     }
     gsl_io::persist(&tmp, path)?;
     Ok(())
