@@ -690,7 +690,13 @@ pub fn summarise(
             Stage::Specialists,
             paper(0.834 - 0.756),
         ),
-        ("balanced − vanilla k-means".into(), pcd.clone(), format!("kmeans-{k}"), Stage::Specialists, None),
+        (
+            "balanced − vanilla k-means".into(),
+            pcd.clone(),
+            format!("kmeans-{k}"),
+            Stage::Specialists,
+            paper(0.827 - 0.758),
+        ),
         (
             "balanced-optimal − balanced-greedy".into(),
             format!("balanced-optimal-{k}"),
