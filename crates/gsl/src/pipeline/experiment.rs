@@ -654,14 +654,29 @@ pub fn summarise(
     let (pcd, rnd, rnd2) =
         (format!("balanced-greedy-{k}"), format!("random-{k}"), format!("random-{}", 2 * k));
     let paper = |v: f64| (k == 4).then_some(v);
-    // The best GSL arm at a budget of kb specialists: the arm a user would pick, against the
-    // continued generalist given the same total steps (kb × specialist steps).
-    let best_at = |kb: usize| {
+    // Against each continued generalist, the best GSL arm of its budget (kb specialists, the
+    // same kb × specialist steps): the arm a user would pick, chosen among the arms run on every
+    // seed the continued arm was (so an arm of easier seeds only cannot win), by its mean on
+    // those cells.
+    let best_against = |continued: &str, kb: usize| -> Option<String> {
+        let c = cells(&of(continued), Stage::Specialists, true);
+        if c.is_empty() {
+            return None;
+        }
+        let seeds: std::collections::BTreeSet<u64> = c.iter().map(|x| x.seed).collect();
         arms.iter()
             .filter(|a| {
                 a.arm.parse::<Arm>().is_ok_and(|arm| !matches!(arm, Arm::Continued { .. }) && arm.k() == kb)
             })
-            .filter_map(|a| a.specialists_deterministic.map(|i| (a.arm.clone(), i.estimate)))
+            .filter_map(|a| {
+                let mine: Vec<Cell> = cells(&of(&a.arm), Stage::Specialists, true)
+                    .into_iter()
+                    .filter(|x| seeds.contains(&x.seed))
+                    .collect();
+                let covered: std::collections::BTreeSet<u64> = mine.iter().map(|x| x.seed).collect();
+                (covered == seeds)
+                    .then(|| (a.arm.clone(), mine.iter().map(|x| x.value).sum::<f64>() / mine.len() as f64))
+            })
             .max_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(n, _)| n)
     };
@@ -722,9 +737,9 @@ pub fn summarise(
         None,
     ));
     for kb in budgets {
-        if let Some(b) = best_at(kb) {
-            for c in [format!("continued-selected-{kb}"), format!("continued-all-{kb}")] {
-                pairs.push((format!("best GSL arm ({b}) − {c}"), b.clone(), c, Stage::Specialists, None));
+        for c in [format!("continued-selected-{kb}"), format!("continued-all-{kb}")] {
+            if let Some(b) = best_against(&c, kb) {
+                pairs.push((format!("best GSL arm ({b}) − {c}"), b, c, Stage::Specialists, None));
             }
         }
     }
@@ -953,7 +968,7 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
             d.paper.map_or("-".into(), |p| format!("{:+.1}", 100.0 * p))
         );
     }
-    s.push_str("\n\"Best GSL arm\" is picked after the fact (largest mean-action mean), so its difference is optimistic.\n");
+    s.push_str("\n\"Best GSL arm\" is picked after the fact — of the arms with as many specialists as the continued arm's k and run on every seed it was, the one with the largest mean-action mean on those seeds —, so its difference is optimistic.\n");
     if !res.finetune.is_empty() {
         s.push_str("\n## Phase 2: specialists and the fine-tuned generalist\n\n| arm | seed | specialists on the selected faucets, mean action / sampled | fine-tuned there | fine-tuned on every faucet |\n|---|---|---|---|---|\n");
         let both = |m: &Modes| format!("{} / {}", pct(m.deterministic), pct(m.stochastic));
@@ -1070,12 +1085,23 @@ mod tests {
     fn each_continued_generalist_meets_the_best_arm_of_its_own_budget() {
         let mut cfg = RunConfig::default();
         cfg.partition.k = 4;
+        let seed = |mut r: ArmRecord, s: u64| {
+            r.seed = s;
+            r
+        };
         let records = vec![
             record("random-4", 4, &[0.2, 0.4]),
+            seed(record("random-4", 4, &[0.2, 0.4]), 1),
             record("balanced-greedy-4", 4, &[0.1, 0.1]),
+            seed(record("balanced-greedy-4", 4, &[0.1, 0.1]), 1),
+            // Best of all on seed 0, but never run on seed 1: it cannot stand for GSL against
+            // a continued generalist of both seeds.
+            record("shape-hist-4", 4, &[0.9, 0.9]),
             record("random-8", 8, &[0.6, 0.8]),
             record("continued-selected-4", 4, &[0.3, 0.3]),
+            seed(record("continued-selected-4", 4, &[0.3, 0.3]), 1),
             record("continued-selected-8", 8, &[0.5, 0.5]),
+            record("continued-all-4", 4, &[0.5, 0.5]),
         ];
         let results = summarise(&cfg, Vec::new(), records);
         let diff = |name: &str| {
@@ -1088,6 +1114,10 @@ mod tests {
         assert!((at8.deterministic.unwrap().estimate - 0.2).abs() < 1e-9);
         let at4 = diff("best GSL arm (random-4) − continued-selected-4");
         assert!((at4.deterministic.unwrap().estimate - 0.0).abs() < 1e-9);
+        assert_eq!(at4.deterministic.unwrap().cells, 4);
+        // A continued arm of seed 0 alone meets the best arm of seed 0.
+        let all = diff("best GSL arm (shape-hist-4) − continued-all-4");
+        assert!((all.deterministic.unwrap().estimate - 0.4).abs() < 1e-9);
         assert!(!results
             .differences
             .iter()
