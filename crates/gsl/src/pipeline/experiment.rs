@@ -956,6 +956,38 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
             a.wall_s
         );
     }
+    // Arms of different seed counts are compared within a seed only: each seed's own means.
+    let seeds: Vec<u64> = res.generalists.iter().map(|g| g.seed).collect();
+    if seeds.len() > 1 {
+        let _ = write!(
+            s,
+            "\nEach seed alone (its generalist and selection differ, so compare arms down a column; mean action / sampled):\n\n| arm |"
+        );
+        for g in &seeds {
+            let _ = write!(s, " seed {g} |");
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---|".repeat(seeds.len()));
+        s.push('\n');
+        for a in &res.arms {
+            let _ = write!(s, "| {} |", a.arm);
+            for g in &seeds {
+                let cell =
+                    res.records.iter().find(|r| r.arm == a.arm && r.seed == *g).map_or("-".into(), |r| {
+                        let n = r.faucets.len().max(1) as f64;
+                        let m =
+                            |f: &dyn Fn(&FaucetScore) -> f64| pct(r.faucets.iter().map(f).sum::<f64>() / n);
+                        format!(
+                            "{} / {}",
+                            m(&|f| f.specialist.deterministic),
+                            m(&|f| f.specialist.stochastic)
+                        )
+                    });
+                let _ = write!(s, " {cell} |");
+            }
+            s.push('\n');
+        }
+    }
     s.push_str("\n## Paired differences (same seed, same faucet), percentage points\n\n| comparison | cells | mean action | sampled | the paper (1 seed, mean action) |\n|---|---|---|---|---|\n");
     for d in &res.differences {
         let _ = writeln!(
