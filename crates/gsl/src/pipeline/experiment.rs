@@ -852,6 +852,11 @@ fn phase2(records: &[ArmRecord]) -> (Vec<FinetuneRow>, Option<Prediction>) {
     (rows, prediction)
 }
 
+/// One markdown table row, newline included.
+fn md_row<const N: usize>(cells: [String; N]) -> String {
+    format!("| {} |\n", cells.join(" | "))
+}
+
 fn pct(x: f64) -> String {
     format!("{:.1}", 100.0 * x)
 }
@@ -925,18 +930,15 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         let t = |x: &SuccessStats| {
             format!("{} / {} / {} / {}", pct(x.mean), pct(x.median), pct(x.min), pct(x.max))
         };
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} of {} | {} | {:.0} s |",
-            g.seed,
-            g.steps,
+        s.push_str(&md_row([
+            g.seed.to_string(),
+            g.steps.to_string(),
             t(&g.deterministic),
             t(&g.stochastic),
-            g.under_half_stochastic,
-            g.deterministic.count,
-            g.selected.len(),
-            g.wall_s
-        );
+            format!("{} of {}", g.under_half_stochastic, g.deterministic.count),
+            g.selected.len().to_string(),
+            format!("{:.0} s", g.wall_s),
+        ]));
     }
     s.push_str("\n## Success on the selected faucets (the paper's Table 2, with intervals)\n\n| arm | seeds | steps (arm total) | generalist | specialists, mean action | IQM | specialists, sampled | IQM | fine-tuned, mean action | fine-tuned, sampled | wall time |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for a in &res.arms {
@@ -1005,15 +1007,13 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         s.push_str("\n## Phase 2: specialists and the fine-tuned generalist\n\n| arm | seed | specialists on the selected faucets, mean action / sampled | fine-tuned there | fine-tuned on every faucet |\n|---|---|---|---|---|\n");
         let both = |m: &Modes| format!("{} / {}", pct(m.deterministic), pct(m.stochastic));
         for r in &res.finetune {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} |",
-                r.arm,
-                r.seed,
+            s.push_str(&md_row([
+                r.arm.clone(),
+                r.seed.to_string(),
                 both(&r.specialists),
                 both(&r.finetuned),
-                r.finetuned_all.as_ref().map_or("-".into(), both)
-            );
+                r.finetuned_all.as_ref().map_or("-".into(), both),
+            ]));
         }
         if let Some(p) = &res.finetune_prediction {
             let _ = writeln!(
