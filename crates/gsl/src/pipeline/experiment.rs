@@ -680,15 +680,6 @@ pub fn summarise(
             .max_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(n, _)| n)
     };
-    // Every budget a continued arm was run at, the config's k first.
-    let mut budgets = vec![k];
-    for a in &arms {
-        if let Ok(Arm::Continued { k: kb, .. }) = a.arm.parse::<Arm>() {
-            if !budgets.contains(&kb) {
-                budgets.push(kb);
-            }
-        }
-    }
     let mut pairs: Vec<(String, String, String, Stage, Option<f64>)> = vec![
         (format!("PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Specialists, paper(0.827 - 0.756)),
         (
@@ -736,10 +727,16 @@ pub fn summarise(
         Stage::Specialists,
         None,
     ));
-    for kb in budgets {
-        for c in [format!("continued-selected-{kb}"), format!("continued-all-{kb}")] {
-            if let Some(b) = best_against(&c, kb) {
-                pairs.push((format!("best GSL arm ({b}) − {c}"), b, c, Stage::Specialists, None));
+    for c in &arms {
+        if let Ok(Arm::Continued { k: kb, .. }) = c.arm.parse::<Arm>() {
+            if let Some(b) = best_against(&c.arm, kb) {
+                pairs.push((
+                    format!("best GSL arm ({b}) − {}", c.arm),
+                    b,
+                    c.arm.clone(),
+                    Stage::Specialists,
+                    None,
+                ));
             }
         }
     }
