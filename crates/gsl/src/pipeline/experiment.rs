@@ -103,6 +103,18 @@ pub struct ArmRecord {
     pub wall_s: f64,
 }
 
+impl ArmRecord {
+    /// The mean over its selected faucets of what `f` picks from each (None if any lacks it).
+    fn mean(&self, f: impl Fn(&FaucetScore) -> Option<Modes>) -> Option<Modes> {
+        let v: Vec<Modes> = self.faucets.iter().map(f).collect::<Option<_>>()?;
+        let n = v.len().max(1) as f64;
+        Some(Modes {
+            deterministic: v.iter().map(|m| m.deterministic).sum::<f64>() / n,
+            stochastic: v.iter().map(|m| m.stochastic).sum::<f64>() / n,
+        })
+    }
+}
+
 /// `experiment.json`: every record and every interval of the tables.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ExperimentResults {
@@ -794,19 +806,10 @@ pub fn summarise(
 
 /// Phase 2's rows and the correlation of specialist with fine-tuned success.
 fn phase2(records: &[ArmRecord]) -> (Vec<FinetuneRow>, Option<Prediction>) {
-    let mean = |r: &ArmRecord, f: &dyn Fn(&FaucetScore) -> Option<Modes>| -> Option<Modes> {
-        let v: Vec<Modes> = r.faucets.iter().map(f).collect::<Option<_>>()?;
-        let n = v.len().max(1) as f64;
-        Some(Modes {
-            deterministic: v.iter().map(|m| m.deterministic).sum::<f64>() / n,
-            stochastic: v.iter().map(|m| m.stochastic).sum::<f64>() / n,
-        })
-    };
     let mut rows = Vec::new();
     let (mut cells, mut means) = (Vec::new(), Vec::new());
     for r in records {
-        let (Some(specialists), Some(finetuned)) =
-            (mean(r, &|f| Some(f.specialist)), mean(r, &|f| f.finetuned))
+        let (Some(specialists), Some(finetuned)) = (r.mean(|f| Some(f.specialist)), r.mean(|f| f.finetuned))
         else {
             continue;
         };
@@ -971,17 +974,12 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         for a in &res.arms {
             let _ = write!(s, "| {} |", a.arm);
             for g in &seeds {
-                let cell =
-                    res.records.iter().find(|r| r.arm == a.arm && r.seed == *g).map_or("-".into(), |r| {
-                        let n = r.faucets.len().max(1) as f64;
-                        let m =
-                            |f: &dyn Fn(&FaucetScore) -> f64| pct(r.faucets.iter().map(f).sum::<f64>() / n);
-                        format!(
-                            "{} / {}",
-                            m(&|f| f.specialist.deterministic),
-                            m(&|f| f.specialist.stochastic)
-                        )
-                    });
+                let cell = res
+                    .records
+                    .iter()
+                    .find(|r| r.arm == a.arm && r.seed == *g)
+                    .and_then(|r| r.mean(|f| Some(f.specialist)))
+                    .map_or("-".into(), |m| format!("{} / {}", pct(m.deterministic), pct(m.stochastic)));
                 let _ = write!(s, " {cell} |");
             }
             s.push('\n');
