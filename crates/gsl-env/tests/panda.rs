@@ -245,6 +245,23 @@ fn expert_rehearsal_replays_the_episode() {
     }
 }
 
+/// The twisting style: on the curved spout's side knob (a horizontal axis, a 2.2 rad turn) the
+/// pushing script turns the knob a little and loses it; closing the fingers round the knob's
+/// body and turning the wrist, a finger's side behind the fin, takes it to its target.
+#[test]
+fn twisting_turns_a_side_knob_that_pushing_does_not() {
+    let s = suite();
+    let v = s.index_of("faucet-0049").unwrap();
+    let twist = *STYLES.iter().find(|st| st.twist).expect("a twisting style");
+    let mut e = env(panda());
+    let twisted =
+        (0..4).filter(|&seed| expert_episode(&mut e, &mut Expert::with_style(twist), seed, v).1).count();
+    let pushed =
+        (0..4).filter(|&seed| expert_episode(&mut e, &mut Expert::with_style(STYLES[0]), seed, v).1).count();
+    assert!(twisted >= 3, "twist: {twisted}/4");
+    assert_eq!(pushed, 0, "the plain push succeeded {pushed}/4: the test no longer shows the twist's use");
+}
+
 /// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets. Not met
 /// yet (44/60, see `docs/results.md`): `cargo test -p gsl-env --release --test panda -- --ignored`.
 #[test]

@@ -77,6 +77,10 @@ pub struct Style {
     /// Meet the handle this far (m) out along its axis from its grasp point, so the fingertips
     /// keep off the surface it is mounted on (a wall plate, a column).
     pub shallow: f32,
+    /// Come down along the handle's axis with the fingers open, close them on its hub (the
+    /// knob's body, the lever's boss) and turn the wrist: a twist about the TCP's own axis,
+    /// where the other styles push one side of the handle round with the closed pads.
+    pub twist: bool,
 }
 
 /// Control steps the Panda tries to reach a waypoint before it starts over.
@@ -94,10 +98,11 @@ const PLAIN: Style = Style {
     regrip: false,
     strong_push: false,
     shallow: 0.0,
+    twist: false,
 };
 
 /// The styles the planning expert rehearses, in order of preference.
-pub const STYLES: [Style; 17] = [
+pub const STYLES: [Style; 20] = [
     PLAIN,
     Style { other_flip: true, ..PLAIN },
     Style { tangent_span: true, ..PLAIN },
@@ -115,6 +120,9 @@ pub const STYLES: [Style; 17] = [
     Style { shallow: 0.008, ..PLAIN },
     Style { shallow: 0.008, radial_shift: 0.015, ..PLAIN },
     Style { shallow: 0.008, from_above: true, ..PLAIN },
+    Style { twist: true, ..PLAIN },
+    Style { twist: true, regrip: true, ..PLAIN },
+    Style { twist: true, other_flip: true, ..PLAIN },
 ];
 
 /// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
@@ -124,6 +132,16 @@ const PANDA_CONTACT: f32 = 0.0088 + 0.004;
 const PANDA_PUSH_ARC: f32 = 0.02;
 /// The same for a style that pushes harder (further ahead: the arm's drives pull harder).
 const PANDA_STRONG_PUSH_ARC: f32 = 0.035;
+
+/// The gripper action that opens each finger 35 mm (a 7 cm gap, wider than any hub) while a
+/// twisting hand comes down over the handle.
+const TWIST_OPEN: f32 = 0.8;
+/// How far the twisting hand's orientation leads the handle, rad: further than the fingers can
+/// turn before one meets the fin or bar, so they push it rather than rub the hub.
+const TWIST_LEAD: f32 = 0.6;
+/// The twisting grip starts turned this far ahead (rad) of the one with the fin between the
+/// fingers' ends, so a finger's side lies close behind the fin.
+const TWIST_OFFSET: f32 = 0.7;
 
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
 const BEHIND_GAP: f32 = 0.02;
@@ -170,6 +188,10 @@ impl Expert {
         if panda {
             p.grasp += p.radial * self.style.radial_shift + p.outward * self.style.shallow;
             p.lever_arm += self.style.radial_shift;
+            if self.style.twist {
+                // Hold the hub: the point on the axis level with the grasp point.
+                p.grasp = p.anchor + p.axis * (p.grasp - p.anchor).dot(p.axis);
+            }
         }
         if self.style.regrip
             && self.phase == Phase::Push
@@ -197,12 +219,15 @@ impl Expert {
                 let style = self.style;
                 let (grip0, angle0) =
                     *self.grip.get_or_insert_with(|| (grip_orientation(env, &p, style), p.angle));
+                // A twisting hand holds the handle: it turns ahead of it, not after it.
+                let lead = if style.twist && self.phase == Phase::Push { TWIST_LEAD } else { 0.0 };
                 let grip = if style.fixed_grip {
                     grip0
                 } else {
-                    Rotation::from_axis_angle(p.axis, p.angle - angle0) * grip0
+                    Rotation::from_axis_angle(p.axis, p.angle - angle0 + lead) * grip0
                 };
-                panda_action(env, &p, target, grip)
+                let open = style.twist && self.phase != Phase::Push;
+                panda_action(env, &p, target, grip, if open { TWIST_OPEN } else { -1.0 })
             }
         }
     }
@@ -210,7 +235,11 @@ impl Expert {
     fn target(&mut self, p: &Privileged, panda: bool) -> Vector {
         // The arm tracks less tightly than the fingertip, and its pads are wider: arrive closer.
         let tol = if panda { 0.006 } else { 0.015 };
-        let behind = p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP);
+        let behind = if panda && self.style.twist {
+            p.grasp
+        } else {
+            p.grasp - p.tangent * (p.ee_radius + BEHIND_GAP)
+        };
         // Come in along the handle's own axis, from far enough out to clear what sticks out of
         // the body beside it (a spout under a wall-mounted handle, say).
         let approach = if panda && self.style.from_above {
@@ -230,25 +259,31 @@ impl Expert {
                 Phase::Over => return over,
                 Phase::Approach if near(approach, tol) => self.phase = Phase::Behind,
                 Phase::Approach => return approach,
-                Phase::Behind if near(behind, 0.008) => self.phase = Phase::Push,
+                // A twisting hand's open fingers leave room round the hub: close enough is nearer.
+                Phase::Behind if near(behind, if self.style.twist { 0.012 } else { 0.008 }) => {
+                    self.phase = Phase::Push
+                }
                 Phase::Behind => return behind,
                 Phase::Push => {
                     // Lost the handle (slipped off or overtaken): start over from above.
                     let rel = p.ee - p.grasp;
                     let along = rel.dot(p.tangent);
                     let off = (rel - p.tangent * along).length();
-                    if along > 0.0 || off > 0.04 {
+                    let lost = if panda && self.style.twist {
+                        rel.length() > 0.02
+                    } else {
+                        along > 0.0 || off > 0.04
+                    };
+                    if lost {
                         self.phase = Phase::Rise;
                         continue;
                     }
                     if panda {
                         // Aim a little ahead of the pads' contact on the handle's own circle:
                         // the TCP goes round the axis with it, at its height and radius.
-                        let contact = p.grasp - p.tangent * PANDA_CONTACT;
-                        let arc = if self.style.strong_push { PANDA_STRONG_PUSH_ARC } else { PANDA_PUSH_ARC };
-                        let turn = (arc / p.lever_arm.max(0.01)).min(0.5);
+                        let contact = p.grasp - p.tangent * contact_offset(self.style);
                         let arm = contact - p.anchor;
-                        return p.anchor + Rotation::from_axis_angle(p.axis, turn) * arm;
+                        return p.anchor + Rotation::from_axis_angle(p.axis, push_turn(p, self.style)) * arm;
                     }
                     // Push along the direction of motion, and pull hard back onto the grasp
                     // point's radius and height so the fingertip neither rides over the handle
@@ -259,6 +294,22 @@ impl Expert {
                 }
             }
         }
+    }
+}
+
+/// How far ahead of the handle the Panda's push aims, as a turn about its axis (rad).
+fn push_turn(p: &Privileged, style: Style) -> f32 {
+    let arc = if style.strong_push { PANDA_STRONG_PUSH_ARC } else { PANDA_PUSH_ARC };
+    (arc / p.lever_arm.max(0.01)).min(0.5)
+}
+
+/// Where the TCP sits from the grasp point, back along the direction of motion: the closed
+/// pads' half-width behind the handle, or nothing when the fingers hold its hub.
+fn contact_offset(style: Style) -> f32 {
+    if style.twist {
+        0.0
+    } else {
+        PANDA_CONTACT
     }
 }
 
@@ -296,7 +347,10 @@ fn rehearse(env: &TurnFaucet) -> Style {
 /// and keeps farther from joint limits (or the other, if the style says so).
 fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation {
     let z = if style.from_above { -Vector::Z } else { -p.outward };
-    let (first, second) = if style.tangent_span { (p.tangent, p.radial) } else { (p.radial, p.tangent) };
+    // Twisting: the fingers close along the direction of motion, the fin or bar between them
+    // pointing along the pads.
+    let (first, second) =
+        if style.tangent_span || style.twist { (p.tangent, p.radial) } else { (p.radial, p.tangent) };
     let mut y = first - z * first.dot(z);
     if y.length() < 1e-3 {
         y = second - z * second.dot(z);
@@ -307,18 +361,20 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation 
     let y = y.normalize();
     let x = y.cross(z);
     let a = Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z));
+    let a = if style.twist { Rotation::from_axis_angle(p.axis, TWIST_OFFSET) * a } else { a };
     let b = a * Rotation::from_rotation_z(std::f32::consts::PI);
     let Some(q) = arm_angles(env) else { return a };
     let m = PandaModel::get();
     let limits = m.arm_limits();
     let base = Vector::from(super::task::PANDA_BASE);
     let turn = Rotation::from_axis_angle(p.axis, p.target_angle - p.angle);
-    let end_point = p.anchor + turn * (p.grasp - p.tangent * PANDA_CONTACT - p.anchor);
+    let contact = p.grasp - p.tangent * contact_offset(style);
+    let end_point = p.anchor + turn * (contact - p.anchor);
     let margin = |g: Rotation| -> f64 {
         let pose = |at: Vector, r: Rotation| {
             Isometry3::from_parts(nalgebra::Translation3::from(to_na(at - base)), rot_na(r))
         };
-        let start = m.inverse_kinematics(&pose(p.grasp - p.tangent * PANDA_CONTACT, g), &q);
+        let start = m.inverse_kinematics(&pose(contact, g), &q);
         let end = start.and_then(|s| m.inverse_kinematics(&pose(end_point, turn * g), &s));
         match (start, end) {
             (Some(s), Some(e)) => (0..panda::ARM_DOF)
@@ -353,8 +409,8 @@ fn rot_na(r: Rotation) -> UnitQuaternion<f64> {
 }
 
 /// The controller's action that moves the TCP towards `target` with orientation `grip`, the
-/// gripper closed.
-fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation) -> Vec<f32> {
+/// gripper at `gripper` (−1 closed, 1 open).
+fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation, gripper: f32) -> Vec<f32> {
     let tcp_rot = rot_na(p.tcp_rotation);
     let goal_rot = rot_na(grip);
     let base = Vector::from(super::task::PANDA_BASE);
@@ -374,7 +430,7 @@ fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation
             let mut a: Vec<f32> = (0..panda::ARM_DOF)
                 .map(|i| sol.map_or(0.0, |s| ((s[i] - q[i]) / 0.1).clamp(-1.0, 1.0) as f32))
                 .collect();
-            a.push(-1.0);
+            a.push(gripper);
             a
         }
         _ => {
@@ -386,7 +442,7 @@ fn panda_action(env: &TurnFaucet, p: &Privileged, target: Vector, grip: Rotation
                 .iter()
                 .map(|v| v.clamp(-1.0, 1.0) as f32)
                 .chain(dr.iter().map(|&v| v as f32))
-                .chain([-1.0])
+                .chain([gripper])
                 .collect();
             // The controller holds still when its inverse kinematics fails: plan around that
             // (the expert may look ahead), with smaller steps, then without the turn.
