@@ -11,6 +11,7 @@ use crate::panda::{self, Controller, PandaModel};
 use crate::Env;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::math::{Rotation, Vector};
+use std::f32::consts::PI;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Phase {
@@ -81,6 +82,12 @@ pub struct Style {
     /// knob's body, the lever's boss) and turn the wrist: a twist about the TCP's own axis,
     /// where the other styles push one side of the handle round with the closed pads.
     pub twist: bool,
+    /// Tilt the fingertips this far (rad) away from the arm's base (a hand pointing straight
+    /// down at a low handle far out is at the wrist's joint limit), or towards [`Style::heading`].
+    pub tilt: f32,
+    /// Which way [`Style::tilt`] tilts the fingertips: this far (rad) about the vertical from
+    /// the direction away from the arm's base (π/2: to the arm's left).
+    pub heading: f32,
 }
 
 /// Control steps the Panda tries to reach a waypoint before it starts over.
@@ -99,10 +106,12 @@ const PLAIN: Style = Style {
     strong_push: false,
     shallow: 0.0,
     twist: false,
+    tilt: 0.0,
+    heading: 0.0,
 };
 
 /// The styles the planning expert rehearses, in order of preference.
-pub const STYLES: [Style; 20] = [
+pub const STYLES: [Style; 22] = [
     PLAIN,
     Style { other_flip: true, ..PLAIN },
     Style { tangent_span: true, ..PLAIN },
@@ -122,7 +131,9 @@ pub const STYLES: [Style; 20] = [
     Style { shallow: 0.008, from_above: true, ..PLAIN },
     Style { twist: true, ..PLAIN },
     Style { twist: true, regrip: true, ..PLAIN },
-    Style { twist: true, other_flip: true, ..PLAIN },
+    Style { tilt: 0.4, ..PLAIN },
+    Style { tilt: 0.3, twist: true, ..PLAIN },
+    Style { tilt: 0.3, heading: PI, twist: true, ..PLAIN },
 ];
 
 /// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
@@ -347,6 +358,14 @@ fn rehearse(env: &TurnFaucet) -> Style {
 /// and keeps farther from joint limits (or the other, if the style says so).
 fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation {
     let z = if style.from_above { -Vector::Z } else { -p.outward };
+    let z = if style.tilt != 0.0 {
+        let away = p.grasp - Vector::from(super::task::PANDA_BASE);
+        let away =
+            Rotation::from_rotation_z(style.heading) * Vector::new(away.x, away.y, 0.0).normalize_or_zero();
+        (z * style.tilt.cos() + away * style.tilt.sin()).normalize()
+    } else {
+        z
+    };
     // Twisting: the fingers close along the direction of motion, the fin or bar between them
     // pointing along the pads.
     let (first, second) =
@@ -362,7 +381,7 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation 
     let x = y.cross(z);
     let a = Rotation::from_mat3(&rapier3d::glamx::Mat3::from_cols(x, y, z));
     let a = if style.twist { Rotation::from_axis_angle(p.axis, TWIST_OFFSET) * a } else { a };
-    let b = a * Rotation::from_rotation_z(std::f32::consts::PI);
+    let b = a * Rotation::from_rotation_z(PI);
     let Some(q) = arm_angles(env) else { return a };
     let m = PandaModel::get();
     let limits = m.arm_limits();
