@@ -262,8 +262,9 @@ fn twisting_turns_a_side_knob_that_pushing_does_not() {
     assert_eq!(pushed, 0, "the plain push succeeded {pushed}/4: the test no longer shows the twist's use");
 }
 
-/// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets. Not met
-/// yet (44/60, see `docs/results.md`): `cargo test -p gsl-env --release --test panda -- --ignored`.
+/// The bar for the arm's expert: ≥ 90% success on at least 54 of the 60 faucets (54 with
+/// the 24 styles, see `docs/results.md`; about 20 min on one core):
+/// `cargo test -p gsl-env --release --test panda -- --ignored`.
 #[test]
 #[ignore]
 fn expert_masters_the_suite_with_the_arm() {

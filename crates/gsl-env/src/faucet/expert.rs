@@ -88,6 +88,9 @@ pub struct Style {
     /// Which way [`Style::tilt`] tilts the fingertips: this far (rad) about the vertical from
     /// the direction away from the arm's base (π/2: to the arm's left).
     pub heading: f32,
+    /// Tilt the fingertips this far (rad) down (negative: up), for a handle on a horizontal
+    /// axis that a level hand meets at the wrist's joint limits.
+    pub pitch: f32,
 }
 
 /// Control steps the Panda tries to reach a waypoint before it starts over.
@@ -108,10 +111,11 @@ const PLAIN: Style = Style {
     twist: false,
     tilt: 0.0,
     heading: 0.0,
+    pitch: 0.0,
 };
 
 /// The styles the planning expert rehearses, in order of preference.
-pub const STYLES: [Style; 22] = [
+pub const STYLES: [Style; 24] = [
     PLAIN,
     Style { other_flip: true, ..PLAIN },
     Style { tangent_span: true, ..PLAIN },
@@ -134,6 +138,8 @@ pub const STYLES: [Style; 22] = [
     Style { tilt: 0.4, ..PLAIN },
     Style { tilt: 0.3, twist: true, ..PLAIN },
     Style { tilt: 0.3, heading: PI, twist: true, ..PLAIN },
+    Style { pitch: 0.3, twist: true, ..PLAIN },
+    Style { pitch: 0.3, ..PLAIN },
 ];
 
 /// Half-width of the Panda's closed pads across the handle (the 17.5 mm side faces it), plus a
@@ -150,8 +156,8 @@ const TWIST_OPEN: f32 = 0.8;
 /// How far the twisting hand's orientation leads the handle, rad: further than the fingers can
 /// turn before one meets the fin or bar, so they push it rather than rub the hub.
 const TWIST_LEAD: f32 = 0.6;
-/// The twisting grip starts turned this far ahead (rad) of the one with the fin between the
-/// fingers' ends, so a finger's side lies close behind the fin.
+/// The twisting grip starts turned this far ahead (rad) of the one with the fin (or bar) along
+/// the pads, midway between the two fingers, so a finger's side lies close behind it.
 const TWIST_OFFSET: f32 = 0.7;
 
 /// Gap between the effector surface and the handle's centre line when waiting behind it.
@@ -366,8 +372,12 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation 
     } else {
         z
     };
-    // Twisting: the fingers close along the direction of motion, the fin or bar between them
-    // pointing along the pads.
+    let z = if style.pitch != 0.0 {
+        (z * style.pitch.cos() - Vector::Z * style.pitch.sin()).normalize()
+    } else {
+        z
+    };
+    // Twisting: the fingers close across the fin or bar (then turned by TWIST_OFFSET).
     let (first, second) =
         if style.tangent_span || style.twist { (p.tangent, p.radial) } else { (p.radial, p.tangent) };
     let mut y = first - z * first.dot(z);
