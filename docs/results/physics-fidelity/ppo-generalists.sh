@@ -4,9 +4,9 @@
 # [task] substeps / solver_iterations / pgs_iterations set, each run stopped once its
 # evaluation is written. Compare with the experiment's generalist records (the default physics).
 #   bash docs/results/physics-fidelity/ppo-generalists.sh 10 1 25    # -> runs/physics-10x1x25/
-# The committed ppo-*/ folders are these runs' phases/eval/table.csv and generalist metrics.csv,
-# made by an equivalent script in /tmp (same config, seeds and stopping rule); this one, written
-# afterwards for the repository, has not itself been run end to end.
+# The committed ppo-*/ folders are these runs' phases/eval/table.csv and generalist metrics.csv.
+# ppo-10x1x25/ and ppo-25x1x25/ were made by an equivalent script in /tmp (same config, seeds and
+# stopping rule); ppo-10x4x1/ by this one (`bash ... 10 4 1`, 2026-12-18, about 9 min a seed).
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 substeps=$1 solver=$2 pgs=$3
