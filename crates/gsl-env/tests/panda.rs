@@ -245,9 +245,9 @@ fn expert_rehearsal_replays_the_episode() {
     }
 }
 
-/// The twisting style: on the curved spout's side knob (a horizontal axis, a 2.2 rad turn) the
-/// pushing script turns the knob a little and loses it; closing the fingers round the knob's
-/// body and turning the wrist, a finger's side behind the fin, takes it to its target.
+/// The twisting style: the curved spout's side knob on 0049 (a horizontal axis, a 2.2 rad turn)
+/// defeated every pushing style (0 of 10 episodes with the 17 of them); closing the fingers round
+/// the knob's body and turning the wrist, a finger's side behind the fin, takes it to its target.
 #[test]
 fn twisting_turns_a_side_knob_that_pushing_does_not() {
     let s = suite();
