@@ -82,12 +82,9 @@ pub struct Style {
     /// knob's body, the lever's boss) and turn the wrist: a twist about the TCP's own axis,
     /// where the other styles push one side of the handle round with the closed pads.
     pub twist: bool,
-    /// Tilt the fingertips this far (rad) away from the arm's base (a hand pointing straight
-    /// down at a low handle far out is at the wrist's joint limit), or towards [`Style::heading`].
+    /// Tilt the fingertips this far (rad) away from the arm's base (negative: towards it): a
+    /// hand pointing straight down at a low handle far out is at the wrist's joint limit.
     pub tilt: f32,
-    /// Which way [`Style::tilt`] tilts the fingertips: this far (rad) about the vertical from
-    /// the direction away from the arm's base (π/2: to the arm's left).
-    pub heading: f32,
     /// Tilt the fingertips this far (rad) down (negative: up), for a handle on a horizontal
     /// axis that a level hand meets at the wrist's joint limits.
     pub pitch: f32,
@@ -110,7 +107,6 @@ const PLAIN: Style = Style {
     shallow: 0.0,
     twist: false,
     tilt: 0.0,
-    heading: 0.0,
     pitch: 0.0,
 };
 
@@ -137,7 +133,7 @@ pub const STYLES: [Style; 24] = [
     Style { twist: true, regrip: true, ..PLAIN },
     Style { tilt: 0.4, ..PLAIN },
     Style { tilt: 0.3, twist: true, ..PLAIN },
-    Style { tilt: 0.3, heading: PI, twist: true, ..PLAIN },
+    Style { tilt: -0.3, twist: true, ..PLAIN },
     Style { pitch: 0.3, twist: true, ..PLAIN },
     Style { pitch: 0.3, ..PLAIN },
 ];
@@ -363,20 +359,19 @@ fn rehearse(env: &TurnFaucet) -> Style {
 /// two, the one whose wrist can follow the handle to its target angle (by inverse kinematics)
 /// and keeps farther from joint limits (or the other, if the style says so).
 fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation {
+    let base = Vector::from(super::task::PANDA_BASE);
+    let away = p.grasp - base;
+    let away = Vector::new(away.x, away.y, 0.0).normalize_or_zero();
+    // The finger direction z turned by `angle` towards the unit vector `to`.
+    let tilt = |z: Vector, to: Vector, angle: f32| {
+        if angle == 0.0 {
+            z
+        } else {
+            (z * angle.cos() + to * angle.sin()).normalize()
+        }
+    };
     let z = if style.from_above { -Vector::Z } else { -p.outward };
-    let z = if style.tilt != 0.0 {
-        let away = p.grasp - Vector::from(super::task::PANDA_BASE);
-        let away =
-            Rotation::from_rotation_z(style.heading) * Vector::new(away.x, away.y, 0.0).normalize_or_zero();
-        (z * style.tilt.cos() + away * style.tilt.sin()).normalize()
-    } else {
-        z
-    };
-    let z = if style.pitch != 0.0 {
-        (z * style.pitch.cos() - Vector::Z * style.pitch.sin()).normalize()
-    } else {
-        z
-    };
+    let z = tilt(tilt(z, away, style.tilt), -Vector::Z, style.pitch);
     // Twisting: the fingers close across the fin or bar (then turned by TWIST_OFFSET).
     let (first, second) =
         if style.tangent_span || style.twist { (p.tangent, p.radial) } else { (p.radial, p.tangent) };
@@ -395,7 +390,6 @@ fn grip_orientation(env: &TurnFaucet, p: &Privileged, style: Style) -> Rotation 
     let Some(q) = arm_angles(env) else { return a };
     let m = PandaModel::get();
     let limits = m.arm_limits();
-    let base = Vector::from(super::task::PANDA_BASE);
     let turn = Rotation::from_axis_angle(p.axis, p.target_angle - p.angle);
     let contact = p.grasp - p.tangent * contact_offset(style);
     let end_point = p.anchor + turn * (contact - p.anchor);
