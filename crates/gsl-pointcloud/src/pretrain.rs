@@ -160,7 +160,7 @@ impl Net {
         }
         // He initialisation for ReLU layers.
         let mut params = vec![0.0f32; at];
-        let mut rng = ChaCha8Rng::seed_from_u64(gsl_seed::salted(cfg.seed, 0xC0FFEE));
+        let mut rng = ChaCha8Rng::seed_from_u64(gsl_seed::derive(cfg.seed, "pretrain-init", 0));
         for d in sa.iter().flatten().chain(&head) {
             let normal = Normal::new(0.0, (2.0 / d.inp as f32).sqrt()).expect("valid");
             params[d.w..d.w + d.inp * d.out].iter_mut().for_each(|p| *p = normal.sample(&mut rng));
@@ -313,7 +313,7 @@ pub fn accuracy(net: &Net, seed: u64, start: usize, count: usize) -> f64 {
 
 /// The held-out set: a seed no training step draws from.
 pub fn holdout_seed(seed: u64) -> u64 {
-    gsl_seed::salted(seed, 0x005E_ED0F_F5E7)
+    gsl_seed::derive(seed, "pretrain-held-out", 0)
 }
 
 /// Trains; calls `progress(step, loss, train_acc)` every 50 steps. Deterministic in the config.

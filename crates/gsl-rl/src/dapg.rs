@@ -200,7 +200,7 @@ pub fn collect_successes<E: Env>(
         if got >= want {
             break;
         }
-        let mut obs = env.reset(gsl_seed::demo_episode(seed, e as u64), variation)?;
+        let mut obs = env.reset(gsl_seed::derive(seed, "demo-episode", e as u64), variation)?;
         let mut ep = DemoSet { obs_dim: set.obs_dim, act_dim: set.act_dim, ..Default::default() };
         let mut first = true;
         loop {

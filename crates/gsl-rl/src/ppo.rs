@@ -232,10 +232,10 @@ pub struct Ppo {
     pub global_step: u64,
 }
 
-fn rng_for(seed: u64, update: u64, purpose: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(gsl_seed::indexed(seed, purpose + 1));
-    rng.set_stream(update);
-    rng
+/// The generator for one purpose (`"ppo-init"`, `"ppo-collect"`, `"ppo-minibatches"`) at one
+/// update: a function of (seed, update) only, so a resumed run draws what an unbroken one does.
+fn rng_for(seed: u64, update: u64, purpose: &str) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(gsl_seed::derive(seed, purpose, update))
 }
 
 impl Ppo {
@@ -247,7 +247,7 @@ impl Ppo {
         seed: u64,
     ) -> Result<Ppo, PpoError> {
         cfg.validate()?;
-        let mut rng = rng_for(seed, 0, 0);
+        let mut rng = rng_for(seed, 0, "ppo-init");
         let agent =
             Agent::new(obs_dim, act_dim, &cfg.hidden, cfg.init_log_std, action_bound, cfg.obs_clip, &mut rng);
         let adam = Adam::new(agent.params.len());
@@ -262,7 +262,7 @@ impl Ppo {
         let (b, od, ad) = (venv.num_envs(), venv.obs_dim(), venv.action_dim());
         let steps = self.cfg.steps_per_env();
         let n = steps * b;
-        let mut rng = rng_for(self.seed, self.update, 1);
+        let mut rng = rng_for(self.seed, self.update, "ppo-collect");
         let mut raw = venv.reseed(rng.random())?;
         let mut ro = Rollout {
             obs: Vec::with_capacity(n * od),
@@ -369,7 +369,7 @@ impl Ppo {
         let n = ro.len();
         let mb = self.cfg.minibatch_size.min(n);
         let lr = self.learning_rate(total_steps);
-        let mut rng = rng_for(self.seed, self.update, 2);
+        let mut rng = rng_for(self.seed, self.update, "ppo-minibatches");
         let mut idx: Vec<usize> = (0..n).collect();
         let ad = self.agent.act_dim();
         let mut demo_idx: Vec<usize> = demos.map_or(Vec::new(), |d| (0..d.actions.len() / ad).collect());

@@ -1,30 +1,35 @@
-//! Every seed the toolkit derives from another seed, in one place.
+//! Every seed the toolkit derives from another, through one function: [`derive`].
 //!
 //! A run has one root seed (`seed` in the config); every random stream below it (a phase's
-//! training, an evaluation episode, a demo episode, a faucet's point sample) gets its seed from
-//! one of these functions, so a newcomer can see every derivation on one page and two streams
-//! never collide by accident.
+//! training, an evaluation episode, a demo episode, a faucet's point sample) is
+//! `derive(parent, name, index)`: the `index`-th output of a SplitMix64 generator whose state
+//! starts at `parent ^ fingerprint(name)`. One formula, so a newcomer reads every derivation on
+//! one page, and two streams can only meet if their names do.
 //!
-//! Each function keeps the exact formula its caller used before this module existed: recorded
-//! results (the experiment's records, the shipped weights, the tests' seeded figures) depend on
-//! them bit for bit. They differ in shape (an XOR with a golden-ratio multiple, a multiply-add,
-//! a SplitMix64 of a name's hash) for that historical reason only. Collapsing them into
-//! [`stream`] alone would change every seeded result, so it waits for a release that re-records
-//! them.
+//! The names in use (a new stream takes a new name; reusing one shares its draws):
 //!
-//! | function | who uses it | for |
+//! | stream | name, index | who uses it |
 //! |---|---|---|
-//! | [`stream`] | the pipeline, the experiment's intervals | one independent seed per named phase (`"generalist"`, `"eval"`, `"specialist-3"`) |
-//! | [`indexed`] | PPO's generators, the pipeline's demos | the i-th of several streams from one seed |
-//! | [`rollout_episode`] | `gsl env rollout`, `gsl render`, Python's `Env.reset` | episode e of a seeded rollout |
-//! | [`eval_episode`] | evaluation, the report, `gsl render` | episode e on variation v of an evaluation, the same in both modes |
-//! | [`demo_episode`] | demo collection | the e-th episode tried for demos |
-//! | [`object_sample`] | feature extraction | object i's surface sample |
-//! | [`salted`] | PointNet++ pre-training | a stream kept apart from another by a fixed constant |
-//! | [`fingerprint`] | the above, config hashes, file names | FNV-1a of bytes: stable across Rust releases, unlike std's hasher |
+//! | a pipeline phase, the experiment's intervals | [`stream`]: the phase's name (`"generalist"`, `"eval"`, `"specialist-3"`), 0 | the pipeline, `gsl experiment` |
+//! | episode e of a seeded rollout | [`rollout_episode`]: `"rollout-episode"`, e | `gsl env rollout`, `gsl render`, Python's `Env.reset` |
+//! | episode e on variation v of an evaluation | [`eval_episode`]: `"eval-variation"`, v, then `"eval-episode"`, e | evaluation, the report, `gsl render` |
+//! | PPO's generators | `"ppo-init"`, `"ppo-minibatches"`, `"ppo-collect"` | `gsl_rl::Ppo` |
+//! | demos of variation v, the e-th episode tried | `"demo-variation"`, v; `"demo-episode"`, e | the pipeline's demo phase, `gsl_rl::dapg` |
+//! | object i's surface sample | `"object-sample"`, i | feature extraction |
+//! | PointNet++ pre-training's initial weights and held-out set | `"pretrain-init"`, `"pretrain-held-out"` | `gsl pretrain-encoder` |
+//!
+//! Inside one generator, rand_chacha's streams (`set_stream`) split a seed into independent
+//! sequences without deriving new seeds: the faucet generator (faucet i: stream 1 + i), the
+//! vector env's environments (environment i: stream i), the pre-training corpus (shape i:
+//! stream i).
+//!
+//! [`fingerprint`] (FNV-1a) also names config hashes and files: it is stable across Rust
+//! releases, unlike std's hasher.
+//!
+//! The experiment's seed `s` is the root seed `seed + s` (not a derivation): `gsl run` with that
+//! seed reproduces the seed's shared phases.
 
-/// 2^64 / φ, the odd constant of Fibonacci hashing: multiples of it spread small indices over
-/// all 64 bits.
+/// 2^64 / φ, SplitMix64's increment: multiples of it spread small indices over all 64 bits.
 pub const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// FNV-1a, 64-bit: a fixed, dependency-free fingerprint of short bytes (std's hasher may change
@@ -33,49 +38,37 @@ pub fn fingerprint(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
 }
 
-/// A named, independent seed derived from a root seed: the name's [`fingerprint`] mixed into
-/// the root by SplitMix64's finaliser, so adding a phase never shifts another's stream.
-pub fn stream(root: u64, name: &str) -> u64 {
-    let mut z = root ^ fingerprint(name.as_bytes());
+/// The one seed derivation: the `index`-th output of SplitMix64 (Steele, Lea and Flood 2014)
+/// started at state `parent ^ fingerprint(name)`, index 0 being its finaliser applied to the
+/// start itself. For one parent and name, distinct indices give distinct seeds (the finaliser
+/// is a bijection and `index · GOLDEN` is injective modulo 2^64).
+///
+/// Written by hand: eight lines, and the `rand` crates' seeding (`SeedableRng::seed_from_u64`)
+/// derives a generator's state, not a seed to hand on.
+pub fn derive(parent: u64, name: &str, index: u64) -> u64 {
+    let mut z = (parent ^ fingerprint(name.as_bytes())).wrapping_add(index.wrapping_mul(GOLDEN));
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
 }
 
-/// The `i`-th of several seeds drawn from one: `seed ^ i·GOLDEN` (`i = 0` is `seed` itself).
-pub fn indexed(seed: u64, i: u64) -> u64 {
-    seed ^ i.wrapping_mul(GOLDEN)
+/// A named, independent seed below a root seed (`derive(root, name, 0)`): adding a phase never
+/// shifts another's stream.
+pub fn stream(root: u64, name: &str) -> u64 {
+    derive(root, name, 0)
 }
 
 /// The environment seed of episode `episode` (0, 1, …) of a seeded rollout: `gsl env rollout
 /// --seed S` runs episodes `rollout_episode(S, 0..)`, and so does Python's `env.reset(seed=S)`
 /// followed by unseeded resets.
 pub fn rollout_episode(seed: u64, episode: u64) -> u64 {
-    seed.wrapping_mul(1_000_003).wrapping_add(episode)
+    derive(seed, "rollout-episode", episode)
 }
 
 /// The environment seed of evaluation episode `e` on variation `v` (both evaluation modes use
 /// it; sampled actions draw from stream 1 of a generator seeded with it).
 pub fn eval_episode(seed: u64, v: usize, e: u64) -> u64 {
-    seed.wrapping_mul(0x100_0000_01B3) ^ ((v as u64) << 32) ^ e
-}
-
-/// The environment seed of the `e`-th episode tried when collecting demos from `seed` (a prime
-/// stride, so the episodes of one variation's seed do not meet another's nearby).
-pub fn demo_episode(seed: u64, e: u64) -> u64 {
-    seed.wrapping_add(e.wrapping_mul(7919))
-}
-
-/// The seed of object `i`'s surface sample in a feature extraction seeded with `seed`
-/// (Knuth's MMIX multiplier, then the index).
-pub fn object_sample(seed: u64, i: u64) -> u64 {
-    seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(i)
-}
-
-/// `seed` with a fixed constant XORed in: a second stream that no draw from `seed` touches
-/// (PointNet++ pre-training keeps its initial weights and its held-out set apart this way).
-pub fn salted(seed: u64, salt: u64) -> u64 {
-    seed ^ salt
+    derive(derive(seed, "eval-variation", v as u64), "eval-episode", e)
 }
 
 #[cfg(test)]
@@ -91,11 +84,17 @@ mod tests {
     }
 
     #[test]
-    fn stream_mixes_with_splitmix64() {
-        // SplitMix64 seeded with 0 first outputs 0xe220a8397b1dcdaf (its state is then GOLDEN):
-        // the finaliser applied to GOLDEN. With the empty name, stream(GOLDEN ^ fnv(""), "")
-        // finalises exactly GOLDEN.
-        assert_eq!(stream(GOLDEN ^ fingerprint(b""), ""), 0xe220_a839_7b1d_cdaf);
+    fn derive_is_splitmix64() {
+        // SplitMix64 seeded with 0 (the reference generator's published first outputs): with
+        // the empty name and parent fingerprint("") the start state is 0, and index i is the
+        // generator's i-th output.
+        let start = fingerprint(b"");
+        assert_eq!(derive(start, "", 1), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(derive(start, "", 2), 0x6e78_9e6a_a1b9_65f4);
+        assert_eq!(derive(start, "", 3), 0x06c4_5d18_8009_454f);
+        // Index 0 is the finaliser of the start state itself: stream(GOLDEN ^ fnv(""), "") is the
+        // generator's first output again.
+        assert_eq!(stream(GOLDEN ^ start, ""), 0xe220_a839_7b1d_cdaf);
     }
 
     #[test]
@@ -114,8 +113,10 @@ mod tests {
                 assert!(seen.insert(eval_episode(12345, v, e)), "eval seed repeated at v {v} e {e}");
             }
         }
-        let idx: std::collections::HashSet<u64> = (0..10_000).map(|i| indexed(3, i)).collect();
+        let idx: std::collections::HashSet<u64> =
+            (0..10_000).map(|i| derive(3, "object-sample", i)).collect();
         assert_eq!(idx.len(), 10_000);
-        assert_eq!(indexed(3, 0), 3);
+        let rollouts: std::collections::HashSet<u64> = (0..10_000).map(|e| rollout_episode(3, e)).collect();
+        assert_eq!(rollouts.len(), 10_000);
     }
 }

@@ -116,7 +116,7 @@ pub fn compute(
         .par_iter()
         .enumerate()
         .map(|(i, (name, g))| {
-            let s = gsl_seed::object_sample(seed, i as u64);
+            let s = gsl_seed::derive(seed, "object-sample", i as u64);
             let cloud = match g {
                 Geometry::Surface(m) => sample_surface(m, points, s).with_context(|| name.clone())?,
                 Geometry::Cloud(c) => c.clone(),

@@ -659,7 +659,7 @@ impl Run {
             .map(|v| {
                 let agent = &agents[&sources[v]];
                 let mut env = TurnFaucet::new(self.suite.clone(), self.cfg.task.clone());
-                let vseed = gsl_seed::indexed(seed, v as u64);
+                let vseed = gsl_seed::derive(seed, "demo-variation", v as u64);
                 collect_successes(&mut env, v, d.per_variation, d.max_episodes, vseed, |_, obs, _| {
                     agent.act_deterministic(obs)
                 })
