@@ -4,7 +4,8 @@
 //! training, an evaluation episode, a demo episode, a faucet's point sample) is
 //! `derive(parent, name, index)`: the `index`-th output of a SplitMix64 generator whose state
 //! starts at `parent ^ fingerprint(name)`. One formula, so a newcomer reads every derivation on
-//! one page, and two streams can only meet if their names do.
+//! one page; streams of different names are unrelated (they share a seed only by a 2^-64
+//! chance).
 //!
 //! The names in use (a new stream takes a new name; reusing one shares its draws):
 //!
@@ -21,7 +22,8 @@
 //! Inside one generator, rand_chacha's streams (`set_stream`) split a seed into independent
 //! sequences without deriving new seeds: the faucet generator (faucet i: stream 1 + i), the
 //! vector env's environments (environment i: stream i), the pre-training corpus (shape i:
-//! stream i).
+//! stream i), the partition methods (`gsl_partition::seeded_rng`), an evaluation episode's
+//! sampled actions (stream 1 of the episode's seed).
 //!
 //! [`fingerprint`] (FNV-1a) also names config hashes and files: it is stable across Rust
 //! releases, unlike std's hasher.
