@@ -100,6 +100,15 @@ mod tests {
     }
 
     #[test]
+    fn named_streams_keep_their_values_from_before_derive() {
+        // The formula `stream` had before `derive` existed (SplitMix64's finaliser of
+        // root ^ FNV-1a(name)), computed independently in Python: the experiment's committed
+        // tables rebuild to the same bootstrap intervals only while these hold.
+        assert_eq!(stream(0, "generalist"), 0x7024_3ea0_59db_f1a5);
+        assert_eq!(stream(0x5EED, "eval"), 0x428d_622c_a05a_45bf);
+    }
+
+    #[test]
     fn named_streams_differ_by_name_and_root() {
         assert_ne!(stream(0, "specialist-0"), stream(0, "specialist-1"));
         assert_ne!(stream(0, "generalist"), stream(1, "generalist"));
