@@ -1,4 +1,4 @@
-//! Every seed the toolkit derives from another, through one function: [`derive`].
+//! Every seed the toolkit derives from another, through one function: [`derive()`].
 //!
 //! A run has one root seed (`seed` in the config); every random stream below it (a phase's
 //! training, an evaluation episode, a demo episode, a faucet's point sample) is
@@ -14,7 +14,7 @@
 //! | a pipeline phase, the experiment's intervals | [`stream`]: the phase's name (`"generalist"`, `"eval"`, `"specialist-3"`), 0 | the pipeline, `gsl experiment` |
 //! | episode e of a seeded rollout | [`rollout_episode`]: `"rollout-episode"`, e | `gsl env rollout`, `gsl render`, Python's `Env.reset` |
 //! | episode e on variation v of an evaluation | [`eval_episode`]: `"eval-variation"`, v, then `"eval-episode"`, e | evaluation, the report, `gsl render` |
-//! | PPO's generators | `"ppo-init"`, `"ppo-collect"`, `"ppo-minibatches"`, the update |  `gsl_rl::Ppo` |
+//! | PPO's generators | `"ppo-init"`, `"ppo-collect"`, `"ppo-minibatches"`, the update | `gsl_rl::Ppo` |
 //! | demos of variation v, the e-th episode tried | `"demo-variation"`, v; `"demo-episode"`, e | the pipeline's demo phase, `gsl_rl::dapg` |
 //! | object i's surface sample | `"object-sample"`, i | feature extraction |
 //! | PointNet++ pre-training's initial weights and held-out set | `"pretrain-init"`, `"pretrain-held-out"` | `gsl pretrain-encoder` |
