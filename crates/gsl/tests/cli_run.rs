@@ -259,6 +259,26 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         !restored.join("seeds/seed-1/shared/phases/generalist").exists(),
         "a finished seed trained again"
     );
+    // Everything restored but the control's record, as when an experiment spread over sessions
+    // lost its run directory: the control trains its arm's phases before phase 2 again and
+    // comes out as it did beside them.
+    let partial = dir.path().join("partial");
+    copy_tree(&exp.join("results"), &partial.join("results"));
+    let ctl_record = "results/oracle-2.ppo-finetune/seed-0.json";
+    std::fs::remove_file(partial.join(ctl_record)).unwrap();
+    ok(gsl()
+        .args(["experiment", "--config", p(&cfg), "--run-dir", p(&partial), "--quiet"])
+        .output()
+        .unwrap());
+    let without_wall = |path: PathBuf| {
+        let mut v: Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        // The checksum covers the wall time too.
+        let rec = v.as_object_mut().unwrap();
+        rec.remove("wall_s").expect("records keep their wall time");
+        rec.remove("crc32").expect("records carry a checksum");
+        v
+    };
+    assert_eq!(without_wall(partial.join(ctl_record)), without_wall(exp.join(ctl_record)));
     // The arm lists may grow between invocations: an arm added to the config runs on the
     // seed's existing generalist, and a resume without --config keeps the longer list.
     let more = dir.path().join("more.toml");
