@@ -279,6 +279,91 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         v
     };
     assert_eq!(without_wall(partial.join(ctl_record)), without_wall(exp.join(ctl_record)));
+    // A finished run's generalist adopted instead of trained (here seed 0's own run directory):
+    // the experiment on it gives the same records as the one that trained it.
+    let one = dir.path().join("one.toml");
+    std::fs::write(
+        &one,
+        std::fs::read_to_string(&cfg).unwrap().replace(
+            "one_seed_arms = [\"oracle-2\", \"continued-selected-2\"]\nseeds = 2",
+            "one_seed_arms = []\nseeds = 1",
+        ),
+    )
+    .unwrap();
+    let source = seeds.join("seed-0/shared");
+    let adopted = dir.path().join("adopted");
+    let adopt = |cfg: &Path, from: &Path, run: &Path| {
+        gsl()
+            .args([
+                "experiment",
+                "--config",
+                p(cfg),
+                "--generalist-from",
+                p(from),
+                "--run-dir",
+                p(run),
+                "--quiet",
+            ])
+            .output()
+            .unwrap()
+    };
+    // A file only the source has: seen in the experiment, its generalist was copied, not trained.
+    std::fs::write(source.join("phases/generalist/from-the-source"), "").unwrap();
+    ok(adopt(&one, &source, &adopted));
+    assert!(adopted.join("seeds/seed-0/shared/phases/generalist/from-the-source").exists());
+    assert_eq!(
+        std::fs::read(adopted.join("seeds/seed-0/shared/phases/generalist/checkpoint.safetensors")).unwrap(),
+        gen(0)
+    );
+    for record in ["results/generalist/seed-0.json", "results/random-2/seed-0.json"] {
+        assert_eq!(without_wall(adopted.join(record)), without_wall(exp.join(record)), "{record}");
+    }
+    assert!(!adopted.join("results/random-2/seed-1.json").exists());
+    ok(adopt(&one, &source, &adopted));
+    // What follows the evaluation may differ: longer specialists on the same generalist.
+    let longer = dir.path().join("longer.toml");
+    std::fs::write(
+        &longer,
+        std::fs::read_to_string(&one)
+            .unwrap()
+            .replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000"),
+    )
+    .unwrap();
+    let adopted_longer = dir.path().join("adopted-longer");
+    ok(adopt(&longer, &source, &adopted_longer));
+    let record = "results/generalist/seed-0.json";
+    assert_eq!(without_wall(adopted_longer.join(record)), without_wall(exp.join(record)));
+    let arm: Value =
+        serde_json::from_slice(&std::fs::read(adopted_longer.join("results/random-2/seed-0.json")).unwrap())
+            .unwrap();
+    assert_eq!(arm["steps_each"], 7000);
+    // What cannot be adopted is refused before anything is written.
+    let unfinished = dir.path().join("unfinished");
+    copy_tree(&source, &unfinished);
+    std::fs::remove_file(unfinished.join("phases/eval/DONE")).unwrap();
+    let other_gen = dir.path().join("other-generalist.toml");
+    std::fs::write(
+        &other_gen,
+        std::fs::read_to_string(&one)
+            .unwrap()
+            .replace("[generalist]\nsteps = 30000", "[generalist]\nsteps = 34000"),
+    )
+    .unwrap();
+    for (cfg, from, says) in [
+        (&one, dir.path(), "not a gsl run directory"),
+        (&one, unfinished.as_path(), "eval phase is not finished"),
+        (&other_gen, source.as_path(), "another config"),
+    ] {
+        let fresh = dir.path().join("refused");
+        err(adopt(cfg, from, &fresh), &["--generalist-from", says]);
+        assert!(!fresh.join("seeds").exists(), "{says}: wrote a seed");
+    }
+    // A first seed that already has a generalist keeps it: offered another one (seed 0's run
+    // with seed 1's checkpoint), the experiment refuses.
+    let doctored = dir.path().join("doctored");
+    copy_tree(&source, &doctored);
+    std::fs::write(doctored.join("phases/generalist/checkpoint.safetensors"), gen(1)).unwrap();
+    err(adopt(&one, &doctored, &exp), &["already has another generalist"]);
     // The arm lists may grow between invocations: an arm added to the config runs on the
     // seed's existing generalist, and a resume without --config keeps the longer list.
     let more = dir.path().join("more.toml");

@@ -151,8 +151,14 @@ pub struct ExperimentArgs {
     pub run: RunArgs,
     /// Only build the tables (experiment.md, experiment.json, experiment.png) from the result
     /// files of an experiment's `results/` folder, or a committed copy of one, into that folder.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["run_dir", "config", "preset", "seed"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["run_dir", "config", "preset", "seed", "generalist_from"])]
     pub tables_from: Option<PathBuf>,
+    /// Take the first seed's generalist and evaluation from a finished `gsl run` directory
+    /// instead of training them (its config must be the experiment's in everything but the arm
+    /// lists; without --preset/--config the run's own config is used). The generalist's wall
+    /// time in the tables then counts only this experiment's work.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub generalist_from: Option<PathBuf>,
 }
 
 /// `gsl experiment`: the paper's partition comparison, one generalist per seed, with controls
@@ -168,6 +174,7 @@ pub fn experiment(args: &ExperimentArgs) -> Result<()> {
         }
         return Ok(());
     }
+    let generalist_from = args.generalist_from.as_deref();
     let args = &args.run;
     let requested = args.requested()?;
     if args.print_config {
@@ -180,6 +187,7 @@ pub fn experiment(args: &ExperimentArgs) -> Result<()> {
         crate::pipeline::experiment::run_experiment(
             d,
             requested,
+            generalist_from,
             Progress::new(args.quiet || args.json),
             args.jobs,
             args.executor,

@@ -510,6 +510,14 @@ impl RunConfig {
         strip(self) == strip(other)
     }
 
+    /// Whether the two configs train the same generalist and evaluate it the same way: the
+    /// shared phases of an experiment's seed (`gsl experiment --generalist-from`). What comes
+    /// after the evaluation (partition, specialists, phase 2) may differ.
+    pub fn same_generalist(&self, other: &RunConfig) -> bool {
+        (self.seed, &self.suite, &self.task, &self.ppo, &self.generalist, &self.eval)
+            == (other.seed, &other.suite, &other.task, &other.ppo, &other.generalist, &other.eval)
+    }
+
     /// The suite can yield k variations for the specialists under the selection rule.
     pub fn check_suite(&self, suite: &FaucetSuite) -> Result<()> {
         let n = suite.len();

@@ -261,9 +261,79 @@ fn arm_config(shared: &RunConfig, arm: Arm, control: bool, finetune: bool) -> Ru
     c
 }
 
+/// Seed 0's generalist and evaluation taken from a finished `gsl run` directory `from` instead of
+/// trained again. The run's config must train and evaluate the same generalist as the
+/// experiment's first seed (`RunConfig::same_generalist`); what follows the evaluation may
+/// differ. With no config requested, the run's own is the experiment's (or, on a resume, the
+/// experiment's saved one). Returns the config to open seed 0 with. Nothing is written before
+/// every check has passed; a kill mid-copy leaves no half phase (`copy_phase`), and giving the
+/// same run again is a no-op.
+fn adopt_generalist(from: &Path, shared: &Path, requested: Option<RunConfig>) -> Result<RunConfig> {
+    let read_config = |run: &Path| -> Result<RunConfig> {
+        let path = run.join(super::CONFIG_FILE);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!("{}: not a gsl run directory (cannot read {})", run.display(), path.display())
+        })?;
+        RunConfig::parse_saved(&text).with_context(|| path.display().to_string())
+    };
+    let theirs = read_config(from).context("--generalist-from")?;
+    for ph in [Phase::Generalist, Phase::Eval] {
+        if !layout::is_done(from, ph) {
+            bail!(
+                "--generalist-from {}: its {} phase is not finished (finish it with `gsl run --run-dir {}`)",
+                from.display(),
+                ph.name(),
+                from.display()
+            );
+        }
+    }
+    let saved = shared.join(super::CONFIG_FILE);
+    let wanted = match requested {
+        Some(r) => r,
+        None if saved.exists() => read_config(shared)?,
+        None => theirs.clone(),
+    };
+    if !wanted.same_generalist(&theirs) {
+        bail!(
+            "--generalist-from {}: that run trains or evaluates its generalist with another config than this experiment's first seed (the seed, [suite], [task], [ppo], [generalist] and [eval] must be the same; see {})",
+            from.display(),
+            from.join(super::CONFIG_FILE).display()
+        );
+    }
+    let checkpoint = |run: &Path| {
+        std::fs::read(layout::phase_dir(run, Phase::Generalist).join(gsl_rl::checkpoint::TENSORS_FILE)).ok()
+    };
+    if layout::is_done(shared, Phase::Generalist) {
+        if checkpoint(shared) != checkpoint(from) {
+            bail!(
+                "--generalist-from {}: this experiment's first seed already has another generalist ({}); the flag applies to a new experiment",
+                from.display(),
+                shared.display()
+            );
+        }
+    } else if layout::phases_dir(shared).exists() {
+        bail!(
+            "--generalist-from {}: this experiment's first seed has begun training its own generalist ({}); the flag applies to a new experiment",
+            from.display(),
+            shared.display()
+        );
+    }
+    if !saved.exists() {
+        // Seed 0's own run directory, made as `Run::open` makes one, then the two phases.
+        Run::open(shared, Some(wanted.clone()), Progress::new(true))?;
+    }
+    std::fs::create_dir_all(layout::phases_dir(shared))
+        .with_context(|| format!("cannot create {}", shared.display()))?;
+    for ph in [Phase::Generalist, Phase::Eval] {
+        copy_phase(&layout::phase_dir(from, ph), &layout::phase_dir(shared, ph))?;
+    }
+    Ok(wanted)
+}
+
 pub fn run_experiment(
     dir: &Path,
     requested: Option<RunConfig>,
+    generalist_from: Option<&Path>,
     progress: Progress,
     jobs: Option<usize>,
     executor: Option<ExecutorKind>,
@@ -274,6 +344,10 @@ pub fn run_experiment(
             dir.display()
         );
     }
+    let requested = match generalist_from {
+        Some(from) => Some(adopt_generalist(from, &seed_dir(dir, 0).join("shared"), requested)?),
+        None => requested,
+    };
     let overrides = |run: &mut Run| {
         if let Some(j) = jobs {
             run.cfg.executor.jobs = j;
