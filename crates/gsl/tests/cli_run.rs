@@ -281,15 +281,12 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     assert_eq!(without_wall(partial.join(ctl_record)), without_wall(exp.join(ctl_record)));
     // A finished run's generalist adopted instead of trained (here seed 0's own run directory):
     // the experiment on it gives the same records as the one that trained it.
-    let one = dir.path().join("one.toml");
-    std::fs::write(
-        &one,
-        std::fs::read_to_string(&cfg).unwrap().replace(
-            "one_seed_arms = [\"oracle-2\", \"continued-selected-2\"]\nseeds = 2",
-            "one_seed_arms = []\nseeds = 1",
-        ),
-    )
-    .unwrap();
+    let one = edited(
+        &cfg,
+        "one.toml",
+        "one_seed_arms = [\"oracle-2\", \"continued-selected-2\"]\nseeds = 2",
+        "one_seed_arms = []\nseeds = 1",
+    );
     let source = seeds.join("seed-0/shared");
     let adopted = dir.path().join("adopted");
     let adopt = |cfg: &Path, from: &Path, run: &Path| {
@@ -321,14 +318,7 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     assert!(!adopted.join("results/random-2/seed-1.json").exists());
     ok(adopt(&one, &source, &adopted));
     // What follows the evaluation may differ: longer specialists on the same generalist.
-    let longer = dir.path().join("longer.toml");
-    std::fs::write(
-        &longer,
-        std::fs::read_to_string(&one)
-            .unwrap()
-            .replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000"),
-    )
-    .unwrap();
+    let longer = edited(&one, "longer.toml", "[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000");
     let adopted_longer = dir.path().join("adopted-longer");
     ok(adopt(&longer, &source, &adopted_longer));
     let record = "results/generalist/seed-0.json";
@@ -341,14 +331,8 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     let unfinished = dir.path().join("unfinished");
     copy_tree(&source, &unfinished);
     std::fs::remove_file(unfinished.join("phases/eval/DONE")).unwrap();
-    let other_gen = dir.path().join("other-generalist.toml");
-    std::fs::write(
-        &other_gen,
-        std::fs::read_to_string(&one)
-            .unwrap()
-            .replace("[generalist]\nsteps = 30000", "[generalist]\nsteps = 34000"),
-    )
-    .unwrap();
+    let other_gen =
+        edited(&one, "other-generalist.toml", "[generalist]\nsteps = 30000", "[generalist]\nsteps = 34000");
     for (cfg, from, says) in [
         (&one, dir.path(), "not a gsl run directory"),
         (&one, unfinished.as_path(), "eval phase is not finished"),
@@ -366,14 +350,12 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     err(adopt(&one, &doctored, &exp), &["already has another generalist"]);
     // The arm lists may grow between invocations: an arm added to the config runs on the
     // seed's existing generalist, and a resume without --config keeps the longer list.
-    let more = dir.path().join("more.toml");
-    std::fs::write(
-        &more,
-        std::fs::read_to_string(&cfg)
-            .unwrap()
-            .replace("\"continued-selected-2\"]\nseeds", "\"continued-selected-2\", \"random-3\"]\nseeds"),
-    )
-    .unwrap();
+    let more = edited(
+        &cfg,
+        "more.toml",
+        "\"continued-selected-2\"]\nseeds",
+        "\"continued-selected-2\", \"random-3\"]\nseeds",
+    );
     let before = gen(0);
     ok(gsl().args(["experiment", "--config", p(&more), "--run-dir", p(&exp), "--quiet"]).output().unwrap());
     assert!(exp.join("results/random-3/seed-0.json").exists(), "the added arm did not run");
@@ -385,14 +367,7 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         "the resume forgot the added arm"
     );
     // Records of another config are refused.
-    let other = dir.path().join("other.toml");
-    std::fs::write(
-        &other,
-        std::fs::read_to_string(&cfg)
-            .unwrap()
-            .replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000"),
-    )
-    .unwrap();
+    let other = edited(&cfg, "other.toml", "[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000");
     let mixed = dir.path().join("mixed");
     copy_tree(&exp.join("results"), &mixed.join("results"));
     err(
@@ -410,6 +385,16 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
         gsl().args(["experiment", "--tables-from", p(dir.path())]).output().unwrap(),
         &["not an experiment's results folder"],
     );
+}
+
+/// A copy of the config `from`, beside it, named `name`, with `old` replaced by `new` (which
+/// must be there).
+fn edited(from: &Path, name: &str, old: &str, new: &str) -> PathBuf {
+    let text = std::fs::read_to_string(from).unwrap();
+    assert!(text.contains(old), "{} has no {old:?}", from.display());
+    let to = from.with_file_name(name);
+    std::fs::write(&to, text.replace(old, new)).unwrap();
+    to
 }
 
 fn copy_tree(from: &Path, to: &Path) {
