@@ -317,6 +317,16 @@ fn an_experiment_pairs_its_arms_within_each_seed_and_tabulates_intervals() {
     }
     assert!(!adopted.join("results/random-2/seed-1.json").exists());
     ok(adopt(&one, &source, &adopted));
+    // Killed mid-copy: the phases' folder made, a half copy beside it; the next invocation
+    // finishes the copy.
+    let shared_phases = adopted.join("seeds/seed-0/shared/phases");
+    for ph in ["generalist", "eval"] {
+        std::fs::remove_dir_all(shared_phases.join(ph)).unwrap();
+    }
+    std::fs::create_dir_all(shared_phases.join("generalist.copying")).unwrap();
+    ok(adopt(&one, &source, &adopted));
+    assert_eq!(std::fs::read(shared_phases.join("generalist/checkpoint.safetensors")).unwrap(), gen(0));
+    assert!(shared_phases.join("eval/DONE").exists());
     // What follows the evaluation may differ: longer specialists on the same generalist.
     let longer = edited(&one, "longer.toml", "[specialist]\nsteps = 6000", "[specialist]\nsteps = 7000");
     let adopted_longer = dir.path().join("adopted-longer");

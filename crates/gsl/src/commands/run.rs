@@ -154,9 +154,9 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "DIR", conflicts_with_all = ["run_dir", "config", "preset", "seed", "generalist_from"])]
     pub tables_from: Option<PathBuf>,
     /// Take the first seed's generalist and evaluation from a finished `gsl run` directory
-    /// instead of training them (its config must be the experiment's in everything but the arm
-    /// lists; without --preset/--config the run's own config is used). The generalist's wall
-    /// time in the tables then counts only this experiment's work.
+    /// instead of training them (its seed, [suite], [task], [ppo], [generalist] and [eval] must
+    /// be the experiment's; without --preset/--config the run's own config is used). The
+    /// generalist's wall time in the tables then counts only this experiment's work.
     #[arg(long, value_name = "RUN_DIR")]
     pub generalist_from: Option<PathBuf>,
 }

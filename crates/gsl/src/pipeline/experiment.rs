@@ -311,7 +311,8 @@ fn adopt_generalist(from: &Path, shared: &Path, requested: Option<RunConfig>) ->
                 shared.display()
             );
         }
-    } else if layout::phases_dir(shared).exists() {
+    } else if layout::phase_dir(shared, Phase::Generalist).exists() {
+        // (A copy in progress lives in a sibling folder until complete, so this is training.)
         bail!(
             "--generalist-from {}: this experiment's first seed has begun training its own generalist ({}); the flag applies to a new experiment",
             from.display(),
