@@ -499,17 +499,7 @@ fn run_arm(
     let run = Run::open(&arm_dir, Some(cfg), progress.clone())?;
     std::fs::create_dir_all(layout::phases_dir(&arm_dir))?;
     let from = layout::phases_dir(&arms_dir.join(arm.to_string()));
-    let arm_phases_here = from.is_dir();
-    if control && !arm_phases_here {
-        // The arm's record was restored from a committed copy and its run directory is gone:
-        // the control trains the arm's phases before phase 2 itself. Its config differs from
-        // the arm's in the demo term's weight only, so they come out the same as the arm's.
-        progress.say(&format!(
-            "experiment: {name}, seed {s}: {} is gone, its phases before phase 2 train again",
-            from.display()
-        ));
-    }
-    if control && arm_phases_here {
+    if control && from.is_dir() {
         for e in std::fs::read_dir(&from).with_context(|| format!("cannot read {}", from.display()))? {
             let e = e?;
             let phase = Phase::parse(&e.file_name().to_string_lossy());
@@ -520,6 +510,15 @@ fn run_arm(
             }
         }
     } else {
+        if control {
+            // The arm's record was restored from a committed copy and its run directory is
+            // gone: the control trains the arm's phases before phase 2 itself. Its config
+            // differs from the arm's in the demo term's weight only, so they come out the same.
+            progress.say(&format!(
+                "experiment: {name}, seed {s}: {} is gone, its phases before phase 2 train again",
+                from.display()
+            ));
+        }
         for ph in [Phase::Generalist, Phase::Eval] {
             copy_phase(&shared.phase_dir(ph), &layout::phase_dir(&arm_dir, ph))?;
         }
