@@ -494,7 +494,13 @@ impl Run {
     pub fn specialists(&self, part: &PartitionRecord) -> Result<Vec<SpecialistRecord>> {
         if self.cfg.executor.kind == config::ExecutorKind::Slurm {
             let indices: Vec<usize> = (0..part.groups.len()).collect();
-            slurm::run_specialists(self, &indices)?;
+            let array = slurm::SpecialistArray {
+                run_dir: &self.dir,
+                cfg: &self.cfg.executor.slurm,
+                steps: self.cfg.specialist.steps,
+                progress: &self.progress,
+            };
+            slurm::run_specialists(&array, &indices)?;
             return indices
                 .iter()
                 .map(|&i| read_json(&self.phase_dir(Phase::Specialist(i)).join(RESULT_FILE)))

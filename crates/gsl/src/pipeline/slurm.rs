@@ -7,7 +7,8 @@
 //! again waits on the job ids still queued or running and submits only what is missing.
 
 use super::config::SlurmConfig;
-use super::{Phase, Run, DONE_FILE};
+use super::layout::{self, Phase, DONE_FILE};
+use super::progress::{PhaseBar, Progress};
 use crate::fsio::write_atomic;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,22 @@ pub const STATE_FILE: &str = "slurm.json";
 /// How long a submitted job may stay unknown to both squeue and sacct (accounting lags a fresh
 /// submission) before it counts as lost.
 const UNKNOWN_GRACE: Duration = Duration::from_secs(60);
+
+/// What the executor needs of a run, and no more (it sits below the pipeline, which calls it):
+/// where the run directory is, how to submit, the specialists' budget for the progress bars,
+/// and where to report.
+pub struct SpecialistArray<'a> {
+    pub run_dir: &'a Path,
+    pub cfg: &'a SlurmConfig,
+    pub steps: u64,
+    pub progress: &'a Progress,
+}
+
+impl SpecialistArray<'_> {
+    fn phase_dir(&self, index: usize) -> PathBuf {
+        layout::phase_dir(self.run_dir, Phase::Specialist(index))
+    }
+}
 
 /// What the driver remembers between invocations.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -110,20 +127,21 @@ fn query(job: &str) -> Result<BTreeMap<usize, TaskState>> {
     Ok(parse_states(job, &squeue, &sacct))
 }
 
-fn log_path(run: &Run, index: usize, job: &str) -> PathBuf {
-    run.phase_dir(Phase::Specialist(index)).join(format!("slurm-{job}_{index}.out"))
+fn log_path(run: &SpecialistArray, index: usize, job: &str) -> PathBuf {
+    run.phase_dir(index).join(format!("slurm-{job}_{index}.out"))
 }
 
-fn submit(run: &Run, cfg: &SlurmConfig, indices: &[usize]) -> Result<String> {
+fn submit(run: &SpecialistArray, indices: &[usize]) -> Result<String> {
+    let cfg = run.cfg;
     let gsl = if cfg.gsl.is_empty() {
         std::env::current_exe().context("cannot find the gsl executable")?
     } else {
         PathBuf::from(&cfg.gsl)
     };
-    let dir = std::fs::canonicalize(&run.dir)?;
+    let dir = std::fs::canonicalize(run.run_dir)?;
     for &i in indices {
         // Slurm opens the output file before the task starts; its folder must exist.
-        std::fs::create_dir_all(run.phase_dir(Phase::Specialist(i)))?;
+        std::fs::create_dir_all(run.phase_dir(i))?;
     }
     let array: Vec<String> = indices.iter().map(|i| i.to_string()).collect();
     let mut cmd = tool("sbatch")?;
@@ -162,21 +180,21 @@ fn save_state(path: &Path, state: &SlurmState) -> Result<()> {
 }
 
 /// Trains the specialists `indices` on Slurm and returns when each has its DONE marker.
-pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
-    let cfg = &run.cfg.executor.slurm;
-    let state_path = super::layout::phases_dir(&run.dir).join(STATE_FILE);
+pub fn run_specialists(run: &SpecialistArray, indices: &[usize]) -> Result<()> {
+    let cfg = run.cfg;
+    let state_path = layout::phases_dir(run.run_dir).join(STATE_FILE);
     let mut state: SlurmState = match std::fs::read_to_string(&state_path) {
         Ok(t) => serde_json::from_str(&t).with_context(|| format!("{}: unreadable", state_path.display()))?,
         Err(_) => SlurmState::default(),
     };
-    let done = |i: usize| run.phase_dir(Phase::Specialist(i)).join(DONE_FILE).exists();
+    let done = |i: usize| run.phase_dir(i).join(DONE_FILE).exists();
     let poll = Duration::from_secs_f64(cfg.poll_seconds.max(0.05));
     let mut last_seen: BTreeMap<usize, TaskState> = BTreeMap::new();
     // Per task: a progress bar fed from the metrics.csv the task writes, and its rows shown.
-    let mut bars: BTreeMap<usize, super::progress::PhaseBar> = indices
+    let mut bars: BTreeMap<usize, PhaseBar> = indices
         .iter()
         .filter(|&&i| !done(i))
-        .map(|&i| (i, run.progress.bar(&Phase::Specialist(i).name(), run.cfg.specialist.steps, 0)))
+        .map(|&i| (i, run.progress.bar(&Phase::Specialist(i).name(), run.steps, 0)))
         .collect();
     let mut rows_shown: BTreeMap<usize, usize> = BTreeMap::new();
     // When each job was first unknown to both squeue and sacct.
@@ -215,7 +233,7 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
                     let since = *first_unknown.entry(job.clone()).or_insert_with(std::time::Instant::now);
                     if since.elapsed() >= UNKNOWN_GRACE {
                         let attempts = state.submissions[&i].len();
-                        fail_or_retry(run, cfg, i, &job, attempts, "UNKNOWN", "-", &mut to_submit)?;
+                        fail_or_retry(run, i, &job, attempts, "UNKNOWN", "-", &mut to_submit)?;
                     }
                 }
                 TaskState::Completed => {
@@ -225,7 +243,6 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
                         let attempts = state.submissions[&i].len();
                         fail_or_retry(
                             run,
-                            cfg,
                             i,
                             &job,
                             attempts,
@@ -237,12 +254,12 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
                 }
                 TaskState::Failed { state: s, exit } => {
                     let attempts = state.submissions[&i].len();
-                    fail_or_retry(run, cfg, i, &job, attempts, &s, &exit, &mut to_submit)?;
+                    fail_or_retry(run, i, &job, attempts, &s, &exit, &mut to_submit)?;
                 }
             }
         }
         if !to_submit.is_empty() {
-            let job = submit(run, cfg, &to_submit)?;
+            let job = submit(run, &to_submit)?;
             for &i in &to_submit {
                 state.submissions.entry(i).or_default().push(job.clone());
                 last_seen.remove(&i);
@@ -253,9 +270,7 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
             continue;
         }
         for &i in &pending {
-            let curve = crate::training::curve(
-                &run.phase_dir(Phase::Specialist(i)).join(crate::training::METRICS_FILE),
-            );
+            let curve = crate::training::curve(&run.phase_dir(i).join(crate::training::METRICS_FILE));
             if curve.len() > rows_shown.get(&i).copied().unwrap_or(0) {
                 let &(steps, success_rate, mean_return) = curve.last().expect("non-empty");
                 let stats = gsl_rl::UpdateStats {
@@ -275,10 +290,8 @@ pub fn run_specialists(run: &Run, indices: &[usize]) -> Result<()> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn fail_or_retry(
-    run: &Run,
-    cfg: &SlurmConfig,
+    run: &SpecialistArray,
     i: usize,
     job: &str,
     attempts: usize,
@@ -286,12 +299,13 @@ fn fail_or_retry(
     exit: &str,
     to_submit: &mut Vec<usize>,
 ) -> Result<()> {
+    let cfg = run.cfg;
     let log = log_path(run, i, job);
     if attempts > cfg.max_retries {
         bail!(
             "specialist-{i} failed on every one of its {attempts} attempts; the last, Slurm job {job}_{i}, ended {slurm_state} (exit {exit}); its log is {}. The run directory is resumable: fix the cause and run `gsl run --run-dir {}` again",
             log.display(),
-            run.dir.display()
+            run.run_dir.display()
         );
     }
     run.progress.say(&format!(
