@@ -1,10 +1,11 @@
 //! Point clouds: area-weighted surface sampling, unit-sphere normalisation, farthest-point
-//! sampling and ball query (as the PointNet++ reference code), and file IO (PLY, NPY, XYZ).
+//! sampling and ball query (as the PointNet++ reference code), and loading points from PLY, NPY
+//! or XYZ files.
 
-use crate::mesh::{norm, GeometryError, Mesh};
+use crate::error::GeometryError;
+use crate::mesh::{norm, Mesh};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::io::Write;
 use std::path::Path;
 
 pub type Point = [f32; 3];
@@ -112,7 +113,7 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
     let read = |message: String| GeometryError::Read { path: path.to_owned(), message };
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let pts: Vec<Point> = match ext.as_deref() {
-        Some("ply") => read_ply(path)?.0,
+        Some("ply") => crate::ply::read(path)?.vertices,
         Some("npy") => {
             let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
             let arr = crate::npy::read(&bytes).map_err(read)?;
@@ -155,100 +156,6 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
     Ok(pts)
 }
 
-/// Vertices (and faces, if any) of a PLY file.
-/// What ply-rs does not check before it trusts a header (found by fuzzing): a number too long
-/// for a u64 panics its parser, and an element count larger than the file could ever hold
-/// would be allocated. Checked here on the header's text.
-fn check_ply_header(bytes: &[u8]) -> Result<(), String> {
-    let end = bytes.windows(10).position(|w| w == b"end_header").ok_or("no end_header line")?;
-    let header = String::from_utf8_lossy(&bytes[..end]);
-    for line in header.lines() {
-        let mut run = String::new();
-        for c in line.chars().chain([' ']) {
-            if c.is_ascii_digit() {
-                run.push(c);
-            } else if !run.is_empty() {
-                if run.parse::<u64>().is_err() {
-                    return Err(format!("header line '{line}': the number {run} is too large"));
-                }
-                run.clear();
-            }
-        }
-        let words: Vec<&str> = line.split_whitespace().collect();
-        if let ["element", _, count] = words.as_slice() {
-            if count.parse::<u64>().is_ok_and(|n| n > bytes.len() as u64) {
-                return Err(format!(
-                    "header line '{line}': more elements than a file of {} bytes holds",
-                    bytes.len()
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-pub(crate) fn read_ply(path: &Path) -> Result<(Vec<Point>, Option<Mesh>), GeometryError> {
-    use ply_rs::ply::Property;
-    let read = |message: String| GeometryError::Read { path: path.to_owned(), message };
-    let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-    check_ply_header(&bytes).map_err(read)?;
-    let mut f = std::io::Cursor::new(&bytes);
-    let ply = ply_rs::parser::Parser::<ply_rs::ply::DefaultElement>::new()
-        .read_ply(&mut f)
-        .map_err(|e| read(e.to_string()))?;
-    let scalar = |p: Option<&Property>| -> Option<f32> {
-        Some(match p? {
-            Property::Float(v) => *v,
-            Property::Double(v) => *v as f32,
-            Property::Int(v) => *v as f32,
-            Property::UInt(v) => *v as f32,
-            Property::Short(v) => *v as f32,
-            Property::UShort(v) => *v as f32,
-            Property::Char(v) => *v as f32,
-            Property::UChar(v) => *v as f32,
-            _ => return None,
-        })
-    };
-    let verts = ply.payload.get("vertex").ok_or_else(|| read("no vertex element".into()))?;
-    let points: Vec<Point> = verts
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let c =
-                |k: &str| scalar(v.get(k)).ok_or_else(|| read(format!("vertex {i} lacks a numeric '{k}'")));
-            Ok([c("x")?, c("y")?, c("z")?])
-        })
-        .collect::<Result<_, GeometryError>>()?;
-    let mesh = match ply.payload.get("face") {
-        Some(faces) if !faces.is_empty() => {
-            let mut tris = Vec::new();
-            for (i, f) in faces.iter().enumerate() {
-                let negative = || read(format!("face {i} has a negative vertex index"));
-                let idx: Vec<u32> = match f.get("vertex_indices").or_else(|| f.get("vertex_index")) {
-                    Some(Property::ListInt(v)) => v
-                        .iter()
-                        .map(|&x| u32::try_from(x).map_err(|_| negative()))
-                        .collect::<Result<_, _>>()?,
-                    Some(Property::ListUInt(v)) => v.clone(),
-                    Some(Property::ListUChar(v)) => v.iter().map(|&x| u32::from(x)).collect(),
-                    Some(Property::ListUShort(v)) => v.iter().map(|&x| u32::from(x)).collect(),
-                    Some(Property::ListShort(v)) => v
-                        .iter()
-                        .map(|&x| u32::try_from(x).map_err(|_| negative()))
-                        .collect::<Result<_, _>>()?,
-                    _ => return Err(read(format!("face {i} has no vertex_indices list"))),
-                };
-                for k in 1..idx.len().saturating_sub(1) {
-                    tris.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            Some(Mesh { vertices: points.clone(), triangles: tris })
-        }
-        _ => None,
-    };
-    Ok((points, mesh))
-}
-
 /// Writes [n, 3] little-endian f32 NPY.
 pub fn write_npy(path: &Path, points: &[Point]) -> Result<(), GeometryError> {
     use npyz::WriterBuilder;
@@ -265,15 +172,4 @@ pub fn write_npy(path: &Path, points: &[Point]) -> Result<(), GeometryError> {
         w.finish().map_err(|e| err(e.to_string()))?;
     }
     std::fs::write(path, buf.into_inner()).map_err(|e| err(e.to_string()))
-}
-
-/// Writes an ASCII PLY of the points.
-pub fn write_ply(path: &Path, points: &[Point]) -> Result<(), GeometryError> {
-    let err = |message: String| GeometryError::Write { path: path.to_owned(), message };
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| err(e.to_string()))?);
-    let mut body = format!("ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n", points.len());
-    for p in points {
-        body.push_str(&format!("{} {} {}\n", p[0], p[1], p[2]));
-    }
-    f.write_all(body.as_bytes()).map_err(|e| err(e.to_string()))
 }

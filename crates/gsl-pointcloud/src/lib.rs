@@ -4,12 +4,15 @@
 pub mod cloud;
 pub mod corpus;
 pub mod descriptor;
+pub mod error;
 pub mod mesh;
 pub mod npy;
+pub mod ply;
 pub mod pointnet2;
 pub mod pretrain;
 
 pub use cloud::{
     ball_query, farthest_point_sample, load_points, normalize_unit_sphere, sample_surface, Point,
 };
-pub use mesh::{GeometryError, Mesh};
+pub use error::GeometryError;
+pub use mesh::Mesh;

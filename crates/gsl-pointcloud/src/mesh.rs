@@ -1,29 +1,7 @@
 //! Triangle meshes from OBJ (tobj), STL (stl_io) and PLY (ply-rs), validated on load.
 
-use std::path::{Path, PathBuf};
-use thiserror::Error;
-
-#[derive(Debug, Error)]
-pub enum GeometryError {
-    #[error("{path}: cannot read: {message}")]
-    Read { path: PathBuf, message: String },
-    #[error("{path}: unsupported file type (meshes: .obj .ply .stl; point clouds: .ply .npy .xyz)")]
-    Extension { path: PathBuf },
-    #[error("{path}: a PLY without faces is a point cloud, not a mesh")]
-    NoFaces { path: PathBuf },
-    #[error("{what}: empty (no triangles or no points)")]
-    Empty { what: String },
-    #[error("{what}: vertex {index} is not finite ({value:?})")]
-    NonFinite { what: String, index: usize, value: [f32; 3] },
-    #[error("{what}: face {face} refers to vertex {index}, but there are only {count}")]
-    BadIndex { what: String, face: usize, index: u32, count: usize },
-    #[error("{what}: total surface area is zero, nothing to sample")]
-    ZeroArea { what: String },
-    #[error("{what}: {got} points, but at least {need} are needed")]
-    TooFewPoints { what: String, got: usize, need: usize },
-    #[error("cannot write {path}: {message}")]
-    Write { path: PathBuf, message: String },
-}
+pub use crate::error::GeometryError;
+use std::path::Path;
 
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Mesh {
@@ -101,9 +79,12 @@ impl Mesh {
                     triangles: stl.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect(),
                 }
             }
-            Some("ply") => crate::cloud::read_ply(path)?
-                .1
-                .ok_or_else(|| GeometryError::NoFaces { path: path.to_owned() })?,
+            Some("ply") => {
+                let ply = crate::ply::read(path)?;
+                let triangles =
+                    ply.triangles.ok_or_else(|| GeometryError::NoFaces { path: path.to_owned() })?;
+                Mesh { vertices: ply.vertices, triangles }
+            }
             _ => return Err(GeometryError::Extension { path: path.to_owned() }),
         };
         mesh.validate(&path.display().to_string())?;

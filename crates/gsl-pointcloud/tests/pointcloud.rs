@@ -1,5 +1,6 @@
-use gsl_pointcloud::cloud::{write_npy, write_ply};
+use gsl_pointcloud::cloud::write_npy;
 use gsl_pointcloud::descriptor::{shape_histogram, DIM};
+use gsl_pointcloud::ply::write_points;
 use gsl_pointcloud::{
     ball_query, farthest_point_sample, load_points, normalize_unit_sphere, sample_surface, GeometryError,
     Mesh, Point,
@@ -97,7 +98,7 @@ fn files_round_trip_and_bad_geometry_is_named() {
     write_npy(&npy, &pts).unwrap();
     assert_eq!(load_points(&npy).unwrap(), pts);
     let ply = dir.path().join("c.ply");
-    write_ply(&ply, &pts).unwrap();
+    write_points(&ply, &pts).unwrap();
     assert_eq!(load_points(&ply).unwrap(), pts);
     let xyz = dir.path().join("c.xyz");
     std::fs::write(&xyz, "0 0 0\n1 2 3\n# comment\n4 5 6\n").unwrap();
