@@ -156,7 +156,7 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
     Ok(pts)
 }
 
-/// Writes [n, 3] little-endian f32 NPY.
+/// Writes [n, 3] little-endian f32 NPY, atomically (a kill leaves the old file or the new one).
 pub fn write_npy(path: &Path, points: &[Point]) -> Result<(), GeometryError> {
     use npyz::WriterBuilder;
     let err = |message: String| GeometryError::Write { path: path.to_owned(), message };
@@ -171,5 +171,5 @@ pub fn write_npy(path: &Path, points: &[Point]) -> Result<(), GeometryError> {
         w.extend(points.iter().flat_map(|p| p.iter().copied())).map_err(|e| err(e.to_string()))?;
         w.finish().map_err(|e| err(e.to_string()))?;
     }
-    std::fs::write(path, buf.into_inner()).map_err(|e| err(e.to_string()))
+    gsl_io::write_atomic(path, &buf.into_inner()).map_err(|e| err(e.to_string()))
 }

@@ -2,7 +2,6 @@
 //! format's rules for meshes (`Mesh::load`) and point clouds (`load_points`).
 
 use crate::error::GeometryError;
-use std::io::Write;
 use std::path::Path;
 
 /// What ply-rs does not check before it trusts a header (found by fuzzing): a number too long
@@ -105,13 +104,12 @@ pub fn read(path: &Path) -> Result<PlyData, GeometryError> {
     Ok(PlyData { vertices: points, triangles })
 }
 
-/// Writes an ASCII PLY of the points.
+/// Writes an ASCII PLY of the points, atomically (a kill leaves the old file or the new one).
 pub fn write_points(path: &Path, points: &[[f32; 3]]) -> Result<(), GeometryError> {
     let err = |message: String| GeometryError::Write { path: path.to_owned(), message };
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| err(e.to_string()))?);
     let mut body = format!("ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n", points.len());
     for p in points {
         body.push_str(&format!("{} {} {}\n", p[0], p[1], p[2]));
     }
-    f.write_all(body.as_bytes()).map_err(|e| err(e.to_string()))
+    gsl_io::write_atomic(path, body.as_bytes()).map_err(|e| err(e.to_string()))
 }
