@@ -12,6 +12,7 @@
 //! update, so a resumed run never shows a step twice.
 
 use anyhow::{Context, Result};
+use gsl_rl::UpdateStats;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -19,26 +20,24 @@ use std::path::{Path, PathBuf};
 pub const TB_DIR: &str = "tb";
 const FILE_PREFIX: &str = "events.out.tfevents.";
 
-/// metrics.csv columns and the TensorBoard tag each is shown under (columns not listed, like
-/// `steps`, are not scalars: `steps` is every event's step).
-const TAGS: [(&str, &str); 12] = [
-    ("update", "train/n_updates"),
-    ("episodes", "rollout/episodes"),
-    ("mean_return", "rollout/ep_rew_mean"),
-    ("success_rate", "rollout/success_rate"),
-    ("pg_loss", "train/policy_gradient_loss"),
-    ("v_loss", "train/value_loss"),
-    ("entropy", "train/entropy"),
-    ("approx_kl", "train/approx_kl"),
-    ("clip_frac", "train/clip_fraction"),
-    ("explained_variance", "train/explained_variance"),
-    ("learning_rate", "train/learning_rate"),
-    ("samples_per_second", "time/fps"),
-];
-
-/// The TensorBoard tag of a metrics.csv column, if it has one.
-pub fn tag_of(column: &str) -> Option<&'static str> {
-    TAGS.iter().find(|(c, _)| *c == column).map(|(_, t)| *t)
+/// One update's scalars under the names SB3 and CleanRL log them as, in metrics.csv's column
+/// order; the event's step is `steps`. An update without a finished episode (an empty CSV
+/// cell) has no return or success scalar; `epochs_run` is not shown.
+fn scalars(s: &UpdateStats) -> Vec<(&'static str, f32)> {
+    let mut out = vec![("train/n_updates", s.update as f32), ("rollout/episodes", s.episodes as f32)];
+    out.extend(s.mean_return.map(|v| ("rollout/ep_rew_mean", v as f32)));
+    out.extend(s.success_rate.map(|v| ("rollout/success_rate", v as f32)));
+    out.extend([
+        ("train/policy_gradient_loss", s.pg_loss as f32),
+        ("train/value_loss", s.v_loss as f32),
+        ("train/entropy", s.entropy as f32),
+        ("train/approx_kl", s.approx_kl as f32),
+        ("train/clip_fraction", s.clip_frac as f32),
+        ("train/explained_variance", s.explained_variance as f32),
+        ("train/learning_rate", s.learning_rate as f32),
+        ("time/fps", s.samples_per_second as f32),
+    ]);
+    out
 }
 
 fn masked_crc(bytes: &[u8]) -> u32 {
@@ -104,47 +103,25 @@ fn now() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// The (step, scalars) of one metrics.csv row: the step is the `steps` column.
-fn row_scalars(header: &[&str], line: &str) -> Option<(u64, Vec<(&'static str, f32)>)> {
-    let fields: Vec<&str> = line.split(',').collect();
-    let mut step = None;
-    let mut scalars = Vec::new();
-    for (column, value) in header.iter().zip(&fields) {
-        if *column == "steps" {
-            step = value.parse().ok();
-        } else if let (Some(tag), Ok(v)) = (tag_of(column), value.parse::<f64>()) {
-            scalars.push((tag, v as f32));
-        }
-    }
-    Some((step?, scalars))
-}
-
 /// Appends a phase's events as it trains.
 pub struct EventWriter {
     file: std::fs::File,
     path: PathBuf,
-    header: Vec<String>,
 }
 
 impl EventWriter {
-    /// Starts `dir/tb/` afresh from the rows of `metrics` (a metrics.csv's text: header and the
-    /// rows the phase keeps), named after the last update so a resume sorts after the file it
-    /// replaces; older event files there are removed.
-    pub fn start(dir: &Path, metrics: &str) -> Result<EventWriter> {
+    /// Starts `dir/tb/` afresh from `kept` (the metrics.csv rows the phase keeps), named after
+    /// the last update so a resume sorts after the file it replaces; older event files there
+    /// are removed.
+    pub fn start(dir: &Path, kept: &[UpdateStats]) -> Result<EventWriter> {
         let tb = dir.join(TB_DIR);
         std::fs::create_dir_all(&tb).with_context(|| format!("cannot create {}", tb.display()))?;
-        let mut lines = metrics.lines();
-        let header: Vec<String> = lines.next().unwrap_or_default().split(',').map(str::to_string).collect();
-        let rows: Vec<&str> = lines.collect();
         let t = now();
         let mut bytes = record(&version_event(t));
-        let h: Vec<&str> = header.iter().map(String::as_str).collect();
-        for line in &rows {
-            if let Some((step, scalars)) = row_scalars(&h, line) {
-                bytes.extend(record(&scalars_event(t, step, &scalars)));
-            }
+        for row in kept {
+            bytes.extend(record(&scalars_event(t, row.steps, &scalars(row))));
         }
-        let path = tb.join(format!("{FILE_PREFIX}{:010}.gsl", rows.len()));
+        let path = tb.join(format!("{FILE_PREFIX}{:010}.gsl", kept.len()));
         crate::fsio::write_atomic(&path, &bytes)?;
         for entry in std::fs::read_dir(&tb).with_context(|| format!("cannot read {}", tb.display()))? {
             let p = entry?.path();
@@ -157,19 +134,15 @@ impl EventWriter {
             .append(true)
             .open(&path)
             .with_context(|| format!("cannot open {}", path.display()))?;
-        Ok(EventWriter { file, path, header })
+        Ok(EventWriter { file, path })
     }
 
-    /// Appends one metrics.csv row (in the CSV's own text, so both say the same).
-    pub fn append_row(&mut self, line: &str) -> Result<()> {
-        let h: Vec<&str> = self.header.iter().map(String::as_str).collect();
-        if let Some((step, scalars)) = row_scalars(&h, line) {
-            self.file
-                .write_all(&record(&scalars_event(now(), step, &scalars)))
-                .and_then(|_| self.file.flush())
-                .with_context(|| format!("cannot write {}", self.path.display()))?;
-        }
-        Ok(())
+    /// Appends one update (the row just written to metrics.csv).
+    pub fn append(&mut self, row: &UpdateStats) -> Result<()> {
+        self.file
+            .write_all(&record(&scalars_event(now(), row.steps, &scalars(row))))
+            .and_then(|_| self.file.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 }
 
@@ -302,31 +275,38 @@ mod tests {
     #[test]
     fn events_round_trip_and_a_resume_leaves_no_duplicate_step() {
         let dir = tempfile::tempdir().unwrap();
-        let header = "update,steps,episodes,mean_return,success_rate,pg_loss";
-        let row = |u: u64| format!("{u},{},{},-1.5,,0.25", u * 100, u * 2);
-        let mut csv = format!("{header}\n");
-        let mut w = EventWriter::start(dir.path(), &csv).unwrap();
+        let row = |u: u64| UpdateStats {
+            update: u,
+            steps: u * 100,
+            episodes: u as usize * 2,
+            mean_return: Some(-1.5),
+            success_rate: None,
+            pg_loss: 0.25,
+            ..UpdateStats::default()
+        };
+        let mut w = EventWriter::start(dir.path(), &[]).unwrap();
         for u in 1..=3 {
-            csv.push_str(&format!("{}\n", row(u)));
-            w.append_row(&row(u)).unwrap();
+            w.append(&row(u)).unwrap();
         }
         // A resume from update 2: the CSV keeps rows 1–2, then writes 3 and 4 again.
-        let kept: String = csv.lines().take(3).map(|l| format!("{l}\n")).collect();
-        let mut w = EventWriter::start(dir.path(), &kept).unwrap();
+        let mut w = EventWriter::start(dir.path(), &[row(1), row(2)]).unwrap();
         for u in 3..=4 {
-            w.append_row(&row(u)).unwrap();
+            w.append(&row(u)).unwrap();
         }
         let files = event_files(dir.path());
         assert_eq!(files.len(), 1, "{files:?}");
-        let scalars = read_scalars(&files[0]).unwrap();
+        let events = read_scalars(&files[0]).unwrap();
         let steps: Vec<u64> =
-            scalars.iter().filter(|(_, t, _)| t == "train/n_updates").map(|(s, _, _)| *s).collect();
+            events.iter().filter(|(_, t, _)| t == "train/n_updates").map(|(s, _, _)| *s).collect();
         assert_eq!(steps, [100, 200, 300, 400]);
-        // An empty CSV cell (no finished episode) is no scalar; the others are all there.
-        assert!(!scalars.iter().any(|(_, t, _)| t == "rollout/success_rate"));
+        // No finished episode (an empty CSV cell) is no scalar; the others are all there.
+        assert!(!events.iter().any(|(_, t, _)| t == "rollout/success_rate"));
         let loss: Vec<f32> =
-            scalars.iter().filter(|(_, t, _)| t == "train/policy_gradient_loss").map(|x| x.2).collect();
+            events.iter().filter(|(_, t, _)| t == "train/policy_gradient_loss").map(|x| x.2).collect();
         assert_eq!(loss, [0.25; 4]);
+        let returns: Vec<f32> =
+            events.iter().filter(|(_, t, _)| t == "rollout/ep_rew_mean").map(|x| x.2).collect();
+        assert_eq!(returns, [-1.5; 4]);
         // A flipped byte is caught.
         let mut bytes = std::fs::read(&files[0]).unwrap();
         let n = bytes.len();

@@ -55,14 +55,15 @@ fn metrics_row(s: &UpdateStats) -> String {
 }
 
 /// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
-/// its checkpoint), as one string. Those rows must be whole: updates 1..=`upto` in order, each
-/// with every column, or the file was damaged and the run could not resume exactly (the
-/// plateau rule reads them).
-fn metrics_upto(path: &Path, upto: u64) -> Result<String> {
+/// its checkpoint), as one string, and those rows read. They must be whole: updates 1..=`upto`
+/// in order, each with every column, or the file was damaged and the run could not resume
+/// exactly (the plateau rule reads them).
+fn metrics_upto(path: &Path, upto: u64) -> Result<(String, Vec<UpdateStats>)> {
     let mut out = format!("{METRICS_HEADER}\n");
+    let mut kept = Vec::new();
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
-        Err(_) if upto == 0 => return Ok(out),
+        Err(_) if upto == 0 => return Ok((out, kept)),
         Err(e) => bail!("{}: cannot read ({e}), but the checkpoint is at update {upto}", path.display()),
     };
     let mut next = 1u64;
@@ -81,6 +82,7 @@ fn metrics_upto(path: &Path, upto: u64) -> Result<String> {
         }
         out.push_str(line);
         out.push('\n');
+        kept.push(row);
         next += 1;
     }
     if next != upto + 1 {
@@ -90,7 +92,7 @@ fn metrics_upto(path: &Path, upto: u64) -> Result<String> {
             next - 1
         );
     }
-    Ok(out)
+    Ok((out, kept))
 }
 
 /// What a training loop may add to plain PPO.
@@ -131,13 +133,12 @@ impl Plateau {
     }
 }
 
-/// The mean-return column of a metrics.csv (what `Plateau` reads after a resume).
-fn returns_in(metrics: &str) -> Vec<f64> {
+/// The mean returns of the rows kept (what `Plateau` reads after a resume).
+fn returns_in(rows: &[UpdateStats]) -> Vec<f64> {
     let mut last = 0.0;
-    metrics_rows(metrics)
-        .into_iter()
-        .map(|(_, row)| {
-            if let Some(r) = row.and_then(|r| r.mean_return) {
+    rows.iter()
+        .map(|row| {
+            if let Some(r) = row.mean_return {
                 last = r;
             }
             last
@@ -158,12 +159,12 @@ pub fn train_loop<E: Env + Send>(
     mut on_update: impl FnMut(&UpdateStats),
 ) -> Result<Vec<UpdateStats>> {
     let metrics_path = dir.join(METRICS_FILE);
-    let mut metrics = metrics_upto(&metrics_path, ppo.update)?;
+    let (mut metrics, kept) = metrics_upto(&metrics_path, ppo.update)?;
     write_atomic(&metrics_path, metrics.as_bytes())?;
-    // TensorBoard's copy, rebuilt from the rows kept, then appended to row by row.
-    let mut tb = crate::tensorboard::EventWriter::start(dir, &metrics)?;
+    // TensorBoard's copy, rebuilt from the rows kept, then appended to update by update.
+    let mut tb = crate::tensorboard::EventWriter::start(dir, &kept)?;
     let LoopExtras { demos, plateau } = extras;
-    let mut returns = returns_in(&metrics);
+    let mut returns = returns_in(&kept);
     let mut all = Vec::new();
     while ppo.global_step < total_steps && !plateau.is_some_and(|p| p.reached(&returns)) {
         let ro = ppo.collect(venv)?;
@@ -185,7 +186,7 @@ pub fn train_loop<E: Env + Send>(
         metrics.push_str(&row);
         metrics.push('\n');
         write_atomic(&metrics_path, metrics.as_bytes())?;
-        tb.append_row(&row)?;
+        tb.append(&stats)?;
         ppo.save(dir, task.clone())?;
         returns.push(stats.mean_return.unwrap_or(returns.last().copied().unwrap_or(0.0)));
         on_update(&stats);
