@@ -315,6 +315,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_written_row_reads_back_as_the_same_stats() {
+        // Every field distinct, so a value written under another column's name fails:
+        // metrics_row and METRICS_HEADER are two lists that must agree.
+        let stats = UpdateStats {
+            update: 3,
+            steps: 12_000,
+            episodes: 7,
+            mean_return: Some(-1.25),
+            success_rate: Some(0.75),
+            pg_loss: 0.5,
+            v_loss: 2.5,
+            entropy: 1.5,
+            approx_kl: 0.01,
+            clip_frac: 0.2,
+            explained_variance: 0.9,
+            epochs_run: 20,
+            learning_rate: 0.0003,
+            samples_per_second: 950.5,
+        };
+        let text = format!("{METRICS_HEADER}\n{}\n", metrics_row(&stats));
+        assert_eq!(metrics_rows(&text)[0].1.as_ref(), Some(&stats));
+    }
+
+    #[test]
     fn metrics_rows_read_by_column_name() {
         let stats = UpdateStats {
             update: 1,
