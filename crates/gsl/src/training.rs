@@ -133,17 +133,12 @@ impl Plateau {
     }
 }
 
-/// The mean returns of the rows kept (what `Plateau` reads after a resume).
-fn returns_in(rows: &[UpdateStats]) -> Vec<f64> {
-    let mut last = 0.0;
-    rows.iter()
-        .map(|row| {
-            if let Some(r) = row.mean_return {
-                last = r;
-            }
-            last
-        })
-        .collect()
+/// Appends an update's mean return to what `Plateau` reads: an update without a finished
+/// episode repeats the previous value (0 before any). One rule for the rows a resume keeps and
+/// the updates that follow, so a resumed run stops where an uninterrupted one would.
+fn push_return(returns: &mut Vec<f64>, row: &UpdateStats) {
+    let last = returns.last().copied().unwrap_or(0.0);
+    returns.push(row.mean_return.unwrap_or(last));
 }
 
 /// The loop every trainer in gsl runs: collect, update (with DAPG's demo term when given),
@@ -164,7 +159,10 @@ pub fn train_loop<E: Env + Send>(
     // TensorBoard's copy, rebuilt from the rows kept, then appended to update by update.
     let mut tb = crate::tensorboard::EventWriter::start(dir, &kept)?;
     let LoopExtras { demos, plateau } = extras;
-    let mut returns = returns_in(&kept);
+    let mut returns = Vec::new();
+    for row in &kept {
+        push_return(&mut returns, row);
+    }
     let mut all = Vec::new();
     while ppo.global_step < total_steps && !plateau.is_some_and(|p| p.reached(&returns)) {
         let ro = ppo.collect(venv)?;
@@ -188,7 +186,7 @@ pub fn train_loop<E: Env + Send>(
         write_atomic(&metrics_path, metrics.as_bytes())?;
         tb.append(&stats)?;
         ppo.save(dir, task.clone())?;
-        returns.push(stats.mean_return.unwrap_or(returns.last().copied().unwrap_or(0.0)));
+        push_return(&mut returns, &stats);
         on_update(&stats);
         all.push(stats);
     }
