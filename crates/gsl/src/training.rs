@@ -110,12 +110,29 @@ pub struct Demos<'a> {
     pub dapg: &'a DapgConfig,
 }
 
-/// Stop once the smoothed training return has not risen by more than `margin` (relative to
-/// its size) between the last `window` updates and the `window` before them.
+/// When a training run has stopped improving, read from its per-update mean returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlateauTest {
+    /// The mean of the last `window` updates has not risen by more than `margin` (relative)
+    /// over the mean of the `window` before. Noisy returns make a curve that still rises look
+    /// flat for a window (it stopped the Panda generalist at 1.04M steps on a rising curve);
+    /// kept so the runs made with it reproduce.
+    Halves,
+    /// A least-squares line through the last `window` updates: stop once even the upper end of
+    /// its slope's 95% interval, carried over one more window, would add at most `margin`
+    /// (relative) to the window's mean. A rising curve keeps training however noisy it is; a
+    /// flat or falling one stops.
+    Slope,
+}
+
+/// Stop once the smoothed training return has stopped rising (`test` says how that is read)
+/// over the last `window` updates.
 #[derive(Debug, Clone, Copy)]
 pub struct Plateau {
     pub window: usize,
     pub margin: f64,
+    pub test: PlateauTest,
 }
 
 impl Plateau {
@@ -123,14 +140,40 @@ impl Plateau {
     /// repeat the previous value), so a resumed run stops where an uninterrupted one would.
     pub fn reached(&self, returns: &[f64]) -> bool {
         let w = self.window;
-        if w == 0 || returns.len() < 2 * w {
-            return false;
-        }
         let n = returns.len();
         let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
-        let (before, last) = (mean(&returns[n - 2 * w..n - w]), mean(&returns[n - w..]));
-        last - before <= self.margin * before.abs().max(1e-9)
+        match self.test {
+            PlateauTest::Halves => {
+                if w == 0 || n < 2 * w {
+                    return false;
+                }
+                let (before, last) = (mean(&returns[n - 2 * w..n - w]), mean(&returns[n - w..]));
+                last - before <= self.margin * before.abs().max(1e-9)
+            }
+            PlateauTest::Slope => {
+                // Three points are the fewest with a residual to estimate the noise from.
+                if w < 3 || n < w {
+                    return false;
+                }
+                let y = &returns[n - w..];
+                let (slope, se) = slope_with_error(y);
+                (slope + 1.96 * se) * w as f64 <= self.margin * mean(y).abs().max(1e-9)
+            }
+        }
     }
+}
+
+/// Ordinary least squares of `y` on 0, 1, 2, …: the slope and its standard error.
+fn slope_with_error(y: &[f64]) -> (f64, f64) {
+    let n = y.len() as f64;
+    let x_mean = (n - 1.0) / 2.0;
+    let y_mean = y.iter().sum::<f64>() / n;
+    let sxx: f64 = (0..y.len()).map(|i| (i as f64 - x_mean).powi(2)).sum();
+    let sxy: f64 = y.iter().enumerate().map(|(i, v)| (i as f64 - x_mean) * (v - y_mean)).sum();
+    let slope = sxy / sxx;
+    let sse: f64 =
+        y.iter().enumerate().map(|(i, v)| (v - y_mean - slope * (i as f64 - x_mean)).powi(2)).sum();
+    (slope, (sse / (n - 2.0) / sxx).sqrt())
 }
 
 /// Appends an update's mean return to what `Plateau` reads: an update without a finished
@@ -310,6 +353,56 @@ pub fn curve(path: &std::path::Path) -> Vec<CurvePoint> {
 
 #[cfg(test)]
 mod tests {
+    /// Returns with a trend and noise of the Panda generalist's size (per-update SD ≈ 12 on a
+    /// mean near 45, `docs/results/paper-panda/continued-metrics.csv`), from a fixed LCG.
+    fn noisy_curve(n: usize, slope: f64) -> Vec<f64> {
+        let mut state = 12345u64;
+        let mut uniform = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|i| {
+                // The sum of 12 uniforms minus 6: near-normal with unit variance.
+                let z: f64 = (0..12).map(|_| uniform()).sum::<f64>() - 6.0;
+                40.0 + slope * i as f64 + 12.0 * z
+            })
+            .collect()
+    }
+
+    fn first_stop(p: Plateau, returns: &[f64]) -> Option<usize> {
+        (1..=returns.len()).find(|&n| p.reached(&returns[..n]))
+    }
+
+    #[test]
+    fn the_slope_test_keeps_a_rising_curve_that_the_halves_test_stops() {
+        // +0.03 return per update: +7.5 per 1M steps, the Panda generalist's rise past 1M.
+        let rising = noisy_curve(1000, 0.03);
+        let halves = Plateau { window: 50, margin: 0.01, test: PlateauTest::Halves };
+        let slope = Plateau { window: 250, margin: 0.05, test: PlateauTest::Slope };
+        assert!(first_stop(halves, &rising).is_some(), "the old rule stops it somewhere");
+        assert_eq!(first_stop(slope, &rising), None);
+    }
+
+    #[test]
+    fn the_slope_test_stops_a_flat_or_falling_curve_within_a_window_of_filling() {
+        let slope = Plateau { window: 250, margin: 0.05, test: PlateauTest::Slope };
+        for trend in [0.0, -0.02] {
+            let curve = noisy_curve(1000, trend);
+            let at = first_stop(slope, &curve).expect("stops");
+            assert!((250..=500).contains(&at), "trend {trend}: stopped at {at}");
+        }
+        // Never before its window is full, and off at 0.
+        assert!(!slope.reached(&[40.0; 249]));
+        assert!(!Plateau { window: 0, ..slope }.reached(&[40.0; 1000]));
+    }
+
+    #[test]
+    fn slope_with_error_is_exact_on_a_line() {
+        let (b, se) = slope_with_error(&[1.0, 3.0, 5.0, 7.0]);
+        assert!((b - 2.0).abs() < 1e-12 && se.abs() < 1e-12);
+    }
+
     use super::*;
 
     #[test]

@@ -2,6 +2,7 @@
 //! rejected with their name. `RunConfig::preset` gives the two built-in starting points.
 
 use crate::features::Encoder;
+use crate::training::PlateauTest;
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::{FaucetSuite, TaskConfig};
 use gsl_partition::Method;
@@ -83,15 +84,24 @@ impl Default for SuiteConfig {
 pub struct GeneralistConfig {
     /// Environment steps at most.
     pub steps: u64,
-    /// Stop early once the smoothed training return has not risen by more than
-    /// `plateau_margin` (relative) over the last `plateau_window` updates; 0 turns it off.
+    /// Stop early once the training return has stopped rising over the last
+    /// `plateau_window` updates by `plateau_test` (see [`PlateauTest`]) with `plateau_margin`
+    /// (relative); 0 turns it off.
     pub plateau_window: usize,
     pub plateau_margin: f64,
+    pub plateau_test: PlateauTest,
 }
 
 impl Default for GeneralistConfig {
+    /// The paper trains its generalist for 3M steps, "then plateaued": the slope test over
+    /// 250 updates (1M steps) cannot stop it before 1M and does not stop a curve that rises.
     fn default() -> Self {
-        GeneralistConfig { steps: 3_000_000, plateau_window: 50, plateau_margin: 0.01 }
+        GeneralistConfig {
+            steps: 3_000_000,
+            plateau_window: 250,
+            plateau_margin: 0.05,
+            plateau_test: PlateauTest::Slope,
+        }
     }
 }
 
@@ -407,7 +417,8 @@ impl RunConfig {
                     ..RunConfig::default()
                 };
                 c.suite.size = 20;
-                c.generalist = GeneralistConfig { steps: 400_000, plateau_window: 0, plateau_margin: 0.01 };
+                c.generalist =
+                    GeneralistConfig { steps: 400_000, plateau_window: 0, ..GeneralistConfig::default() };
                 c.eval.episodes = 20;
                 c.partition.k = 3;
                 c.partition.points = 4_000;
@@ -451,6 +462,7 @@ impl RunConfig {
     pub fn parse_saved(text: &str) -> Result<RunConfig> {
         let mut user = parse_toml(text)?;
         legacy_task_agent(&mut user);
+        legacy_plateau_test(&mut user);
         Self::table_over(RunConfig::default(), user)
     }
 
@@ -578,6 +590,12 @@ impl RunConfig {
                 self.generalist.plateau_margin.is_finite() && self.generalist.plateau_margin >= 0.0,
                 "[generalist] plateau_margin must be a non-negative number",
             ),
+            (
+                self.generalist.plateau_test != PlateauTest::Slope
+                    || self.generalist.plateau_window == 0
+                    || self.generalist.plateau_window >= 3,
+                "[generalist] plateau_window must be 0 (off) or at least 3 with plateau_test = \"slope\"",
+            ),
         ];
         if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
             bail!("{msg}");
@@ -666,6 +684,16 @@ pub fn legacy_task_agent(saved: &mut toml::Table) {
     }
 }
 
+/// A run directory's saved config whose `[generalist]` has no `plateau_test` was made before the
+/// slope test existed and stops by the halves test it was made with.
+pub fn legacy_plateau_test(saved: &mut toml::Table) {
+    if let Some(toml::Value::Table(g)) = saved.get_mut("generalist") {
+        if !g.contains_key("plateau_test") {
+            g.insert("plateau_test".into(), toml::Value::String("halves".into()));
+        }
+    }
+}
+
 /// Puts `user`'s keys over `base`, table by table (what every gsl config file does to its defaults).
 pub fn merge_toml(base: &mut toml::Table, user: toml::Table) {
     for (k, v) in user {
@@ -740,6 +768,25 @@ mod tests {
         assert!(format!("{e:#}").contains("valid: pd_ee_delta_pose, pd_joint_delta_pos"), "{e:#}");
         let e = RunConfig::parse_over(RunConfig::default(), "[task]\nagent = \"ur5\"\n").unwrap_err();
         assert!(format!("{e:#}").contains("panda") && format!("{e:#}").contains("fingertip"), "{e:#}");
+    }
+
+    #[test]
+    fn the_paper_preset_stops_by_slope_and_old_run_configs_by_halves() {
+        let paper = RunConfig::preset(Preset::Paper);
+        assert_eq!(paper.generalist.plateau_test, PlateauTest::Slope);
+        // A run directory's config.toml from before the slope test: the halves test it ran with.
+        let old: String = paper
+            .to_toml()
+            .lines()
+            .filter(|l| !l.starts_with("plateau_test ="))
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_eq!(RunConfig::parse_saved(&old).unwrap().generalist.plateau_test, PlateauTest::Halves);
+        // A user's config without the key takes the preset's.
+        let c = RunConfig::parse_over(paper.clone(), "[generalist]\nplateau_window = 10\n").unwrap();
+        assert_eq!(c.generalist.plateau_test, PlateauTest::Slope);
+        let e = RunConfig::parse_over(paper, "[generalist]\nplateau_window = 2\n").unwrap_err();
+        assert!(format!("{e:#}").contains("plateau_window"), "{e:#}");
     }
 
     #[test]

@@ -277,7 +277,7 @@ impl Run {
 
     pub fn generalist(&self) -> Result<()> {
         let g = &self.cfg.generalist;
-        let plateau = Plateau { window: g.plateau_window, margin: g.plateau_margin };
+        let plateau = Plateau { window: g.plateau_window, margin: g.plateau_margin, test: g.plateau_test };
         self.train_phase(Phase::Generalist, self.all_variations(), g.steps, None, None, Some(plateau), true)
     }
 
