@@ -8,6 +8,9 @@ use std::path::PathBuf;
 pub enum SuiteError {
     #[error("a generated suite has between 1 and {max} faucets, not {count}")]
     Size { count: usize, max: usize },
+    /// Version 2 exists for the seed and size it was curated for.
+    #[error("suite version 2 is curated for suite seed {curated_seed} and at most {curated_count} faucets, not seed {seed} with {count} (use version 1 for other suites)")]
+    NotCurated { seed: u64, count: usize, curated_seed: u64, curated_count: usize },
     #[error(transparent)]
     Load(#[from] LoadError),
     #[error("{id}: no switch joint to turn")]

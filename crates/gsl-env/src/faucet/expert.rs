@@ -90,6 +90,43 @@ pub struct Style {
     pub pitch: f32,
 }
 
+/// The curation check of suite version 2 (`docs/suite-v2.md`, rule 2): of `episodes` episodes
+/// of `variation` (seeds `gsl_seed::rollout_episode(0, e)`, as `gsl env rollout`), how many
+/// the plain style alone (no rehearsal) turns to the target; it stops counting once more than
+/// `failures_allowed` have failed (the faucet has failed the check then).
+pub fn plain_successes(
+    env: &mut TurnFaucet,
+    variation: usize,
+    episodes: u64,
+    failures_allowed: u64,
+) -> Result<u64, crate::EnvError> {
+    let (mut wins, mut losses) = (0, 0);
+    for e in 0..episodes {
+        env.reset(gsl_seed::rollout_episode(0, e), variation)?;
+        let mut expert = Expert::with_style(STYLES[0]);
+        let mut won = false;
+        loop {
+            let action = expert.act(env);
+            let step = env.step(&action)?;
+            if step.info.success {
+                won = true;
+            }
+            if won || step.terminated || step.truncated {
+                break;
+            }
+        }
+        if won {
+            wins += 1;
+        } else {
+            losses += 1;
+            if losses > failures_allowed {
+                break;
+            }
+        }
+    }
+    Ok(wins)
+}
+
 /// Control steps the Panda tries to reach a waypoint before it starts over.
 const STUCK_STEPS: usize = 40;
 

@@ -59,7 +59,7 @@ pub struct FaucetInfo {
     pub id: String,
     pub family: Family,
     pub num_handles: usize,
-    /// Largest extent of the model, metres (0.145–0.265 as the real suite).
+    /// Largest extent of the model, metres (version 1: 0.145–0.265; version 2: 0.30).
     pub size: f32,
     /// Shape and joint parameters, in metres and radians, before the final scaling to `size`
     /// for lengths (the scale factor is `scale`).
@@ -103,11 +103,86 @@ pub fn suite_families(count: usize, seed: u64) -> Vec<Family> {
     out
 }
 
-/// Generates faucet `index` of the suite with this seed.
+/// Which procedural suite (`docs/suite-v2.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "u32", into = "u32")]
+pub enum SuiteVersion {
+    /// The first suite: faucets of 0.145–0.265 m, generated without a solvability check.
+    V1,
+    /// ManiSkill2's real size (0.30 m largest side) and only faucets the plain scripted
+    /// expert turns (`curated::V2_CANDIDATES`).
+    V2,
+}
+
+impl SuiteVersion {
+    pub fn number(self) -> u32 {
+        match self {
+            SuiteVersion::V1 => 1,
+            SuiteVersion::V2 => 2,
+        }
+    }
+}
+
+impl TryFrom<u32> for SuiteVersion {
+    type Error = String;
+    fn try_from(n: u32) -> Result<Self, String> {
+        match n {
+            1 => Ok(SuiteVersion::V1),
+            2 => Ok(SuiteVersion::V2),
+            _ => Err(format!("suite version {n} does not exist (valid: 1, 2)")),
+        }
+    }
+}
+
+impl From<SuiteVersion> for u32 {
+    fn from(v: SuiteVersion) -> u32 {
+        v.number()
+    }
+}
+
+impl std::fmt::Display for SuiteVersion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.number())
+    }
+}
+
+/// Version 2's largest side of a faucet's bounding box: ManiSkill2's (`bbox × scale` in its
+/// `info_faucet_train.json` is 0.300 m for 59 of its 60 faucets).
+pub const V2_SIZE: f32 = 0.30;
+/// The suite seed and size version 2 was curated for; smaller suites are its first faucets.
+pub const V2_SEED: u64 = 0;
+pub const V2_COUNT: usize = 60;
+
+/// Generates faucet `index` of the version-1 suite with this seed.
 pub fn generate(index: usize, count: usize, seed: u64) -> (FaucetInfo, ArticulatedObject) {
     let family = suite_families(count, seed)[index];
+    draw(index, family, seed, 0, None)
+}
+
+/// Faucet `index` of version 2: the candidate the curation took for it.
+pub fn generate_v2(index: usize) -> (FaucetInfo, ArticulatedObject) {
+    generate_v2_candidate(index, super::curated::V2_CANDIDATES[index])
+}
+
+/// Candidate `candidate` for index `index` of version 2 (what the curation tries in turn):
+/// version 1's family for the index, drawn from stream `candidate · 2^32 + 1 + index` (so
+/// candidate 0 is version 1's draw), scaled to [`V2_SIZE`].
+pub fn generate_v2_candidate(index: usize, candidate: u32) -> (FaucetInfo, ArticulatedObject) {
+    let family = suite_families(V2_COUNT, V2_SEED)[index];
+    draw(index, family, V2_SEED, candidate, Some(V2_SIZE))
+}
+
+/// One faucet of `family`, from the random stream of (`index`, `candidate`); scaled to
+/// `size` (largest side) when given, else by version 1's rule.
+fn draw(
+    index: usize,
+    family: Family,
+    seed: u64,
+    candidate: u32,
+    size: Option<f32>,
+) -> (FaucetInfo, ArticulatedObject) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(1 + index as u64);
+    rng.set_stream(((candidate as u64) << 32) + 1 + index as u64);
     let mut b =
         Builder { rng, params: BTreeMap::new(), links: Vec::new(), joints: Vec::new(), switches: Vec::new() };
     match family {
@@ -125,14 +200,20 @@ pub fn generate(index: usize, count: usize, seed: u64) -> (FaucetInfo, Articulat
         switches: b.switches,
         meshes: BTreeMap::new(),
     };
-    // Scale by a modest factor (handles must stay big enough for a fingertip), then into the
-    // real suite's size range.
     let extent = rest_extent(&obj);
-    let scale = (extent * scale_draw).clamp(0.145, 0.265) / extent;
+    let scale = match size {
+        Some(size) => size / extent,
+        // Version 1: a modest factor (handles must stay big enough for a fingertip), then into
+        // 0.145–0.265 m.
+        None => (extent * scale_draw).clamp(0.145, 0.265) / extent,
+    };
     let size = extent * scale;
     scale_object(&mut obj, scale);
     let mut params = b.params;
     params.insert("scale".into(), scale);
+    if candidate > 0 {
+        params.insert("candidate".into(), candidate as f32);
+    }
     let info = FaucetInfo { id: faucet_id(index), family, num_handles: obj.switches.len(), size, params };
     (info, obj)
 }

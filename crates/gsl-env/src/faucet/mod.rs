@@ -1,11 +1,12 @@
 //! The TurnFaucet suite: procedural faucets, their URDF + OBJ form, and the task on rapier3d.
 
+pub mod curated;
 pub mod error;
 pub mod generator;
 pub mod mesh;
 pub mod spec;
 
-pub use generator::{faucet_id, generate, Family, FaucetInfo};
+pub use generator::{faucet_id, generate, Family, FaucetInfo, SuiteVersion};
 pub use mesh::ObjError;
 pub use spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape, TriMesh};
 

@@ -3,7 +3,7 @@
 //! reward), or with a floating fingertip and privileged observations as a cheap variant.
 
 use super::error::{SuiteError, TaskError};
-use super::generator::{self, FaucetInfo};
+use super::generator::{self, FaucetInfo, SuiteVersion};
 use super::sim::{EffectorParams, ObjectPlan, Scene};
 use super::spec::ArticulatedObject;
 use crate::env::{check_action, Env, EnvError, Step, StepInfo};
@@ -103,14 +103,31 @@ pub struct FaucetSuite {
 }
 
 impl FaucetSuite {
-    /// The procedural suite (`count` faucets from `seed`; the default is 60 from seed 0).
+    /// The version-1 procedural suite (`count` faucets from `seed`; the default is 60 from
+    /// seed 0).
     pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, SuiteError> {
+        FaucetSuite::procedural(SuiteVersion::V1, count, seed)
+    }
+
+    /// The procedural suite of this version (`docs/suite-v2.md`).
+    pub fn procedural(version: SuiteVersion, count: usize, seed: u64) -> Result<FaucetSuite, SuiteError> {
         if count == 0 || count > generator::MAX_SUITE_SIZE {
             return Err(SuiteError::Size { count, max: generator::MAX_SUITE_SIZE });
         }
+        if version == SuiteVersion::V2 && (seed != generator::V2_SEED || count > generator::V2_COUNT) {
+            return Err(SuiteError::NotCurated {
+                seed,
+                count,
+                curated_seed: generator::V2_SEED,
+                curated_count: generator::V2_COUNT,
+            });
+        }
         let variations = (0..count)
             .map(|i| {
-                let (info, generated) = generator::generate(i, count, seed);
+                let (info, generated) = match version {
+                    SuiteVersion::V1 => generator::generate(i, count, seed),
+                    SuiteVersion::V2 => generator::generate_v2(i),
+                };
                 // Run on exactly what `gsl env export` writes, through the same loader.
                 let obj = super::urdf::through_files(&generated)?;
                 Variation::new(info.id.clone(), Some(info), obj)
@@ -265,6 +282,14 @@ impl AgentKind {
         match self {
             AgentKind::Panda => "panda",
             AgentKind::Fingertip => "fingertip",
+        }
+    }
+    /// The procedural suite this agent gets unless one is named (`docs/suite-v2.md`): version
+    /// 2 is curated by the Panda's expert; the fingertip keeps version 1, its figures' suite.
+    pub fn default_suite(self) -> SuiteVersion {
+        match self {
+            AgentKind::Panda => SuiteVersion::V2,
+            AgentKind::Fingertip => SuiteVersion::V1,
         }
     }
 }

@@ -147,7 +147,9 @@ pub fn env_rows(steps: usize, cfg: &gsl_env::faucet::TaskConfig) -> Result<Vec<E
     use gsl_env::faucet::{FaucetSuite, TurnFaucet};
     use gsl_env::{Env, VecEnv};
     use rand::{Rng, SeedableRng};
-    let suite = std::sync::Arc::new(FaucetSuite::builtin(60, 0).map_err(anyhow::Error::msg)?);
+    let suite = std::sync::Arc::new(
+        FaucetSuite::procedural(cfg.agent.default_suite(), 60, 0).map_err(anyhow::Error::msg)?,
+    );
     let cfg = cfg.clone();
     let act = cfg.action_dim();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);

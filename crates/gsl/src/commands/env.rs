@@ -3,7 +3,8 @@
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::generator::{self, DEFAULT_SUITE_SEED, DEFAULT_SUITE_SIZE};
-use gsl_env::faucet::{urdf, FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::faucet::task::AgentKind;
+use gsl_env::faucet::{urdf, FaucetSuite, SuiteVersion, TaskConfig, TurnFaucet};
 use gsl_env::Env;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -27,10 +28,26 @@ pub struct SuiteArgs {
     /// Seed of the generated suite.
     #[arg(long, default_value_t = DEFAULT_SUITE_SEED, global = true)]
     pub suite_seed: u64,
+    /// Version of the generated suite (docs/suite-v2.md): 2 with the Panda, 1 with the
+    /// fingertip unless given.
+    #[arg(long, value_name = "1|2", global = true, value_parser = parse_suite_version)]
+    pub suite_version: Option<SuiteVersion>,
+}
+
+fn parse_suite_version(s: &str) -> Result<SuiteVersion, String> {
+    let n: u32 = s.parse().map_err(|_| format!("'{s}' is not a suite version (valid: 1, 2)"))?;
+    SuiteVersion::try_from(n)
 }
 
 impl SuiteArgs {
-    pub fn load(&self) -> Result<FaucetSuite> {
+    /// The suite these flags name, for `agent` (whose default version applies when none is given).
+    pub fn load(&self, agent: AgentKind) -> Result<FaucetSuite> {
+        self.load_or(self.suite_version.unwrap_or(agent.default_suite()))
+    }
+
+    /// The suite these flags name; `version` unless `--suite-version` is given.
+    pub fn load_or(&self, version: SuiteVersion) -> Result<FaucetSuite> {
+        let version = self.suite_version.unwrap_or(version);
         match &self.objects {
             Some(dir) => {
                 FaucetSuite::from_dir_with(dir, self.objects_meta.as_deref()).map_err(anyhow::Error::msg)
@@ -39,7 +56,7 @@ impl SuiteArgs {
                 if self.suite_size == 0 {
                     bail!("--suite-size must be at least 1");
                 }
-                FaucetSuite::builtin(self.suite_size, self.suite_seed).map_err(anyhow::Error::msg)
+                FaucetSuite::procedural(version, self.suite_size, self.suite_seed).map_err(anyhow::Error::msg)
             }
         }
     }
@@ -274,7 +291,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
     if let EnvCommand::Spec { json } = &args.command {
         return print_spec(&task, *json);
     }
-    let suite = args.suite.load()?;
+    let suite = args.suite.load(task.agent)?;
     match &args.command {
         EnvCommand::Spec { .. } => unreachable!("answered before the suite is loaded"),
         EnvCommand::List { json } => {

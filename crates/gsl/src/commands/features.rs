@@ -47,7 +47,8 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
         (Some(SuiteName::Faucet), None) | (None, Some(_))
             if args.suite.is_some() || args.objects.objects_meta.is_some() =>
         {
-            suite_objects(&args.objects.load()?)
+            // The Panda's suite: the pipeline's default agent.
+            suite_objects(&args.objects.load(gsl_env::faucet::task::AgentKind::Panda)?)
         }
         (_, Some(dir)) => objects_in(dir)?,
         (Some(_), None) => unreachable!("the built-in suite is answered above"),

@@ -65,7 +65,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     } else {
         crate::fsio::check_output_file(&args.out, args.force)?;
     }
-    let suite = Arc::new(args.suite.load()?);
+    let suite = Arc::new(match &args.checkpoint {
+        Some(dir) => args.suite.load_or(super::train::checkpoint_suite_version(dir)?)?,
+        None => args.suite.load(args.task.over(&TaskConfig::default())?.agent)?,
+    });
     let variation = super::env::find(&suite, &args.variation)?;
     let policy = match (&args.checkpoint, args.policy) {
         (Some(dir), _) => {

@@ -6,6 +6,7 @@ use crate::fsio::write_atomic;
 use crate::pipeline::config::{layered, legacy_task_agent, merge_toml, parse_toml, read_toml};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
+use gsl_env::faucet::SuiteVersion;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::pendulum::Pendulum;
 use gsl_env::{Env, VecEnv};
@@ -137,7 +138,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_atomic(&config_path, crate::pipeline::config::toml_text(&cfg).as_bytes())?;
-    let task_json = serde_json::json!({"env": args.env, "variations": args.variations, "objects": args.suite.objects, "suite_size": args.suite.suite_size, "suite_seed": args.suite.suite_seed});
+    let task_json = serde_json::json!({"env": args.env, "variations": args.variations, "objects": args.suite.objects, "suite_size": args.suite.suite_size, "suite_seed": args.suite.suite_seed, "suite_version": args.suite.suite_version.unwrap_or(cfg.task.agent.default_suite())});
     let quiet = args.quiet || args.json;
     let log = |s: &UpdateStats| {
         if !quiet {
@@ -161,7 +162,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             train_loop(&mut ppo, &mut venv, total, dir, &task_json, LoopExtras::default(), log)?
         }
         EnvName::Faucet => {
-            let suite = Arc::new(args.suite.load()?);
+            let suite = Arc::new(args.suite.load(cfg.task.agent)?);
             let variations = select(&suite, &args.variations)?;
             let mut venv = faucet_venv(suite, &cfg.task, cfg.ppo.num_envs, variations, args.seed)?;
             let mut ppo = start(args, &cfg, venv.obs_dim(), venv.action_dim(), 1.0)?;
@@ -284,8 +285,27 @@ pub fn load_faucet_policy(
     Ok((agent, cfg.task))
 }
 
+/// The suite version a checkpoint was trained on: its run directory's `[suite] version`, or
+/// what `gsl train` recorded (a record without one was made on version 1).
+pub fn checkpoint_suite_version(checkpoint: &Path) -> Result<SuiteVersion> {
+    let run_config = checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
+    if !checkpoint.join("config.toml").exists() {
+        if let Ok(t) = std::fs::read_to_string(&run_config) {
+            let run = crate::pipeline::config::RunConfig::parse_saved(&t)
+                .with_context(|| format!("{}: unreadable", run_config.display()))?;
+            return Ok(run.suite.version);
+        }
+    }
+    let (_, sidecar) = gsl_rl::checkpoint::load_agent(checkpoint)?;
+    match sidecar.task.get("suite_version") {
+        None => Ok(SuiteVersion::V1),
+        Some(v) => serde_json::from_value(v.clone())
+            .with_context(|| format!("{}: suite_version {v} is not a suite version", checkpoint.display())),
+    }
+}
+
 pub fn run_eval(args: &EvalArgs) -> Result<()> {
-    let suite = Arc::new(args.suite.load()?);
+    let suite = Arc::new(args.suite.load_or(checkpoint_suite_version(&args.checkpoint)?)?);
     let (agent, task) = load_faucet_policy(&args.checkpoint, &suite)?;
     let variations = select(&suite, &args.variations)?;
     let table = evaluate(&agent, suite, &task, &variations, args.episodes, args.seed, args.mode)?;

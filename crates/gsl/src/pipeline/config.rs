@@ -4,7 +4,7 @@
 use crate::features::Encoder;
 use crate::training::PlateauTest;
 use anyhow::{bail, Context, Result};
-use gsl_env::faucet::{FaucetSuite, TaskConfig};
+use gsl_env::faucet::{FaucetSuite, SuiteVersion, TaskConfig};
 use gsl_partition::Method;
 use gsl_rl::dapg::DapgConfig;
 use gsl_rl::PpoConfig;
@@ -53,6 +53,9 @@ pub struct SuiteConfig {
     pub size: usize,
     /// Seed of the generated suite.
     pub seed: u64,
+    /// Which generated suite (`docs/suite-v2.md`): 2 with the Panda, 1 with the fingertip
+    /// unless given.
+    pub version: SuiteVersion,
     /// A folder of objects in the URDF layout instead of the generated suite ("" = generated).
     pub objects: PathBuf,
     /// ManiSkill2-style metadata for `objects` (`info_faucet_train.json`: which objects, their
@@ -64,7 +67,7 @@ impl SuiteConfig {
     /// The generated suite, or the objects folder when one is given.
     pub fn load(&self) -> Result<FaucetSuite> {
         if self.objects.as_os_str().is_empty() {
-            FaucetSuite::builtin(self.size, self.seed)
+            FaucetSuite::procedural(self.version, self.size, self.seed)
         } else {
             let meta = (!self.objects_meta.as_os_str().is_empty()).then_some(self.objects_meta.as_path());
             FaucetSuite::from_dir_with(&self.objects, meta)
@@ -75,7 +78,13 @@ impl SuiteConfig {
 
 impl Default for SuiteConfig {
     fn default() -> Self {
-        SuiteConfig { size: 60, seed: 0, objects: PathBuf::new(), objects_meta: PathBuf::new() }
+        SuiteConfig {
+            size: 60,
+            seed: 0,
+            version: SuiteVersion::V2,
+            objects: PathBuf::new(),
+            objects_meta: PathBuf::new(),
+        }
     }
 }
 
@@ -416,6 +425,7 @@ impl RunConfig {
                     task: TaskConfig::for_agent(gsl_env::faucet::task::AgentKind::Fingertip),
                     ..RunConfig::default()
                 };
+                c.suite.version = SuiteVersion::V1;
                 c.suite.size = 20;
                 c.generalist =
                     GeneralistConfig { steps: 400_000, plateau_window: 0, ..GeneralistConfig::default() };
@@ -463,6 +473,7 @@ impl RunConfig {
         let mut user = parse_toml(text)?;
         legacy_task_agent(&mut user);
         legacy_plateau_test(&mut user);
+        legacy_suite_version(&mut user);
         Self::table_over(RunConfig::default(), user)
     }
 
@@ -569,6 +580,13 @@ impl RunConfig {
                 "[suite] size must be at most 10,000",
             ),
             (
+                self.suite.version != SuiteVersion::V2
+                    || !self.suite.objects.as_os_str().is_empty()
+                    || (self.suite.seed == gsl_env::faucet::generator::V2_SEED
+                        && self.suite.size <= gsl_env::faucet::generator::V2_COUNT),
+                "[suite] version 2 is curated for seed 0 and at most 60 faucets (set version = 1 for other suites)",
+            ),
+            (
                 (16..=1_000_000).contains(&self.partition.points),
                 "[partition] points must be between 16 and 1,000,000",
             ),
@@ -669,6 +687,10 @@ pub fn merge_user(base: &mut toml::Table, user: toml::Table) {
     if let Some(kind) = kind {
         let defaults = toml::Table::try_from(TaskConfig::for_agent(kind)).expect("serialisable");
         base.insert("task".into(), toml::Value::Table(defaults));
+        // The agent's suite too, unless the config names one.
+        if let Some(toml::Value::Table(suite)) = base.get_mut("suite") {
+            suite.insert("version".into(), toml::Value::Integer(kind.default_suite().number().into()));
+        }
     }
     merge_toml(base, user);
 }
@@ -691,6 +713,14 @@ pub fn legacy_plateau_test(saved: &mut toml::Table) {
         if !g.contains_key("plateau_test") {
             g.insert("plateau_test".into(), toml::Value::String("halves".into()));
         }
+    }
+}
+
+/// A run directory's saved config whose `[suite]` has no `version` was made before version 2 and
+/// ran on version 1.
+pub fn legacy_suite_version(saved: &mut toml::Table) {
+    if let Some(toml::Value::Table(suite)) = saved.get_mut("suite") {
+        suite.entry("version").or_insert(toml::Value::Integer(1));
     }
 }
 
