@@ -160,12 +160,9 @@ fn submit(run: &SpecialistArray, indices: &[usize]) -> Result<String> {
         cmd.arg(format!("--time={}", cfg.time));
     }
     cmd.args(&cfg.extra_args);
-    cmd.arg(format!(
-        "--wrap=RAYON_NUM_THREADS={} exec '{}' specialist --run-dir '{}' --index $SLURM_ARRAY_TASK_ID",
-        cfg.cpus_per_task.max(1),
-        gsl.display(),
-        dir.display()
-    ));
+    let mut wrap = std::ffi::OsString::from("--wrap=");
+    wrap.push(wrap_command(&gsl, &dir, cfg.cpus_per_task.max(1)));
+    cmd.arg(wrap);
     let out = output(cmd).context("sbatch refused the specialists' job array")?;
     // --parsable prints "jobid" or "jobid;cluster".
     let job = out.trim().split(';').next().unwrap_or("").to_string();
@@ -173,6 +170,34 @@ fn submit(run: &SpecialistArray, indices: &[usize]) -> Result<String> {
         bail!("sbatch printed {out:?}, not a job id");
     }
     Ok(job)
+}
+
+/// The shell command a Slurm array task runs (`sbatch --wrap` hands it to `sh`): every path in
+/// it single-quoted by [`sh_quote`], so no byte of a path is ever read as shell syntax.
+fn wrap_command(gsl: &Path, run_dir: &Path, threads: usize) -> std::ffi::OsString {
+    let mut line = std::ffi::OsString::from(format!("RAYON_NUM_THREADS={threads} exec "));
+    line.push(sh_quote(gsl.as_os_str()));
+    line.push(" specialist --run-dir ");
+    line.push(sh_quote(run_dir.as_os_str()));
+    line.push(" --index $SLURM_ARRAY_TASK_ID");
+    line
+}
+
+/// POSIX shell quoting: inside single quotes every byte is literal but the quote itself, which
+/// closes the quotes, is written as `\'` and reopens them. Safe for any byte but NUL (which no
+/// path or argument can hold).
+fn sh_quote(s: &std::ffi::OsStr) -> std::ffi::OsString {
+    use std::os::unix::ffi::{OsStrExt, OsStringExt};
+    let mut out = vec![b'\''];
+    for &b in s.as_bytes() {
+        if b == b'\'' {
+            out.extend_from_slice(b"'\\''");
+        } else {
+            out.push(b);
+        }
+    }
+    out.push(b'\'');
+    std::ffi::OsString::from_vec(out)
 }
 
 fn save_state(path: &Path, state: &SlurmState) -> Result<()> {
@@ -330,6 +355,41 @@ fn describe(s: &TaskState) -> String {
 
 #[cfg(test)]
 mod tests {
+
+    /// Every byte 1–255 in a run directory's name reaches the specialist as itself, and none runs
+    /// as shell syntax: the wrap line run by `sh` as `sbatch --wrap` runs it, with a stand-in gsl
+    /// that writes its arguments to a file.
+    #[test]
+    fn the_wrap_line_passes_every_byte_of_a_path_literally() {
+        use std::os::unix::ffi::OsStrExt;
+        let tmp = tempfile::tempdir().unwrap();
+        let fake = tmp.path().join("gsl it's");
+        let args_file = tmp.path().join("args");
+        std::fs::write(&fake, format!("#!/bin/sh\nprintf '%s\\0' \"$@\" > '{}'\n", args_file.display()))
+            .unwrap();
+        std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        let mut names: Vec<Vec<u8>> = (1u8..=255).map(|b| vec![b'r', b, b'x']).collect();
+        names.push(b"q'$(touch PWNED)'x".to_vec());
+        names.push(b"a b\"c\\d`e`;f|g&h\n$HOME".to_vec());
+        for name in names {
+            let dir = std::path::PathBuf::from(std::ffi::OsStr::from_bytes(&name));
+            let line = wrap_command(&fake, &dir, 2);
+            let status = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(&line)
+                .current_dir(tmp.path())
+                .env("SLURM_ARRAY_TASK_ID", "3")
+                .status()
+                .unwrap();
+            assert!(status.success(), "{name:?}");
+            let got = std::fs::read(&args_file).unwrap();
+            let mut want = b"specialist\0--run-dir\0".to_vec();
+            want.extend_from_slice(&name);
+            want.extend_from_slice(b"\0--index\x003\0");
+            assert_eq!(got, want, "{name:?}");
+            assert!(!tmp.path().join("PWNED").exists(), "{name:?} ran a command");
+        }
+    }
     use super::*;
 
     #[test]
