@@ -18,7 +18,9 @@ pub const TENSORS_FILE: &str = "checkpoint.safetensors";
 /// The checkpoint before the newest one, kept so a damaged newest file is not the end.
 pub const PREVIOUS_FILE: &str = "checkpoint.prev.safetensors";
 pub const SIDECAR_FILE: &str = "checkpoint.json";
-const FORMAT: &str = "gsl-ppo-2";
+const FORMAT: &str = "gsl-ppo-3";
+/// The format before the checksum covered the bookkeeping too: read with its tensors-only check.
+const FORMAT_TENSORS_ONLY_CRC: &str = "gsl-ppo-2";
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -49,8 +51,9 @@ pub struct Sidecar {
     pub adam_t: u64,
     /// Free-form description of the task the policy was trained on (env name, variations).
     pub task: serde_json::Value,
-    /// CRC-32 (hex) of the tensors' bytes in file order; checked on load (absent in
-    /// checkpoints written before it was kept).
+    /// CRC-32 (hex) of the tensors' bytes in file order followed by this record's own JSON
+    /// with `checksum` null ([`checkpoint_crc`]): every value a resume reads, the learning rate
+    /// as much as the weights. Required on load (`gsl-ppo-2` files: the tensors only).
     #[serde(default)]
     pub checksum: Option<String>,
 }
@@ -61,6 +64,20 @@ fn tensors_crc<'a>(data: impl IntoIterator<Item = &'a [u8]>) -> String {
     for d in data {
         h.update(d);
     }
+    format!("{:08x}", h.finalize())
+}
+
+/// The checksum a `gsl-ppo-3` checkpoint records: its tensors' bytes, then its sidecar with no
+/// checksum as JSON. Serialising the parsed sidecar gives the same text back, so any changed
+/// value (a bit flipped in the header's learning rate) changes the CRC.
+fn checkpoint_crc<'a>(data: impl IntoIterator<Item = &'a [u8]>, sidecar: &Sidecar) -> String {
+    let unsummed = Sidecar { checksum: None, ..sidecar.clone() };
+    let json = serde_json::to_string(&unsummed).expect("serialisable");
+    let mut h = crc32fast::Hasher::new();
+    for d in data {
+        h.update(d);
+    }
+    h.update(json.as_bytes());
     format!("{:08x}", h.finalize())
 }
 
@@ -111,7 +128,11 @@ impl Ppo {
             global_step: self.global_step,
             adam_t: self.adam.t,
             task,
-            checksum: Some(tensors_crc(tensors.iter().map(|t| t.3.as_slice()))),
+            checksum: None,
+        };
+        let sidecar = Sidecar {
+            checksum: Some(checkpoint_crc(tensors.iter().map(|t| t.3.as_slice()), &sidecar)),
+            ..sidecar
         };
         let json = serde_json::to_string_pretty(&sidecar).expect("serialisable");
         // One metadata entry: safetensors writes its metadata map in hash order, so two keys would
@@ -165,7 +186,7 @@ impl Ppo {
         let meta = header.metadata().clone().unwrap_or_default();
         let tag = meta.get("gsl").cloned().unwrap_or_default();
         let sc: Sidecar = match serde_json::from_str::<Sidecar>(&tag) {
-            Ok(sc) if sc.format == FORMAT => sc,
+            Ok(sc) if sc.format == FORMAT || sc.format == FORMAT_TENSORS_ONLY_CRC => sc,
             // gsl-ppo-1 kept the bookkeeping in the sidecar only, the update number in the tensors.
             _ if tag.starts_with("gsl-ppo-1 update ") => {
                 let sc_path = dir.join(SIDECAR_FILE);
@@ -205,18 +226,20 @@ impl Ppo {
         let f64s = |b: Vec<u8>| -> Vec<f64> {
             b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
         };
-        if let Some(want) = &sc.checksum {
-            let names = ["params", "adam.m", "adam.v", "obs_norm.mean", "obs_norm.var", "obs_norm.count"];
-            let views = names
-                .iter()
-                .map(|n| st.tensor(n).map_err(|_| corrupt(format!("missing tensor '{n}'"))))
-                .collect::<Result<Vec<_>, _>>()?;
-            let got = tensors_crc(views.iter().map(|v| v.data()));
-            if &got != want {
-                return Err(corrupt(format!(
-                    "checksum {got} does not match the recorded {want}: the file was damaged"
-                )));
-            }
+        let Some(want) = &sc.checksum else {
+            return Err(corrupt("records no checksum: damaged, or written by hand".into()));
+        };
+        let names = ["params", "adam.m", "adam.v", "obs_norm.mean", "obs_norm.var", "obs_norm.count"];
+        let views = names
+            .iter()
+            .map(|n| st.tensor(n).map_err(|_| corrupt(format!("missing tensor '{n}'"))))
+            .collect::<Result<Vec<_>, _>>()?;
+        let data = views.iter().map(|v| v.data());
+        let got = if sc.format == FORMAT { checkpoint_crc(data, &sc) } else { tensors_crc(data) };
+        if &got != want {
+            return Err(corrupt(format!(
+                "checksum {got} does not match the recorded {want}: the file was damaged"
+            )));
         }
         let np = ppo.agent.params.len();
         let d = sc.obs_dim;
@@ -261,4 +284,53 @@ impl Ppo {
 pub fn load_agent(dir: &Path) -> Result<(Agent, Sidecar), CheckpointError> {
     let (ppo, sc) = Ppo::load(dir)?;
     Ok((ppo.agent, sc))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saved() -> (tempfile::TempDir, std::path::PathBuf, Vec<u8>) {
+        let dir = tempfile::tempdir().unwrap();
+        let ppo = Ppo::new(PpoConfig { hidden: vec![8], ..PpoConfig::default() }, 3, 2, 1.0, 7).unwrap();
+        ppo.save(dir.path(), serde_json::json!({"env": "test"})).unwrap();
+        let path = dir.path().join(TENSORS_FILE);
+        let bytes = std::fs::read(&path).unwrap();
+        (dir, path, bytes)
+    }
+
+    fn error_of(dir: &Path) -> String {
+        Ppo::load(dir).err().expect("refused").to_string()
+    }
+
+    #[test]
+    fn one_flipped_bit_in_the_header_s_learning_rate_is_caught() {
+        let (dir, path, bytes) = saved();
+        assert!(Ppo::load(dir.path()).is_ok());
+        // "learning_rate": 0.0003 -> 0.0007 by one bit ('3' 0x33 -> '7' 0x37): still valid JSON.
+        let needle = br#"learning_rate\": 0.0003"#;
+        let at = find(&bytes, needle).expect("the rate in the header") + needle.len() - 1;
+        let mut edited = bytes.clone();
+        edited[at] ^= 0x04;
+        std::fs::write(&path, &edited).unwrap();
+        let e = error_of(dir.path());
+        assert!(e.contains("checksum") && e.contains("damaged"), "{e}");
+    }
+
+    #[test]
+    fn a_checkpoint_without_its_checksum_is_refused() {
+        let (dir, path, bytes) = saved();
+        let key = br#"\"checksum\": "#;
+        let at = find(&bytes, key).expect("a checksum") + key.len();
+        // `\"xxxxxxxx\"` (12 bytes) becomes `null` and spaces: the header keeps its length.
+        let mut edited = bytes.clone();
+        edited.splice(at..at + 12, b"null        ".iter().copied());
+        std::fs::write(&path, &edited).unwrap();
+        let e = error_of(dir.path());
+        assert!(e.contains("no checksum"), "{e}");
+    }
+
+    fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+        hay.windows(needle.len()).position(|w| w == needle)
+    }
 }

@@ -89,9 +89,9 @@ pub fn json_with_checksum<T: serde::Serialize>(value: &T) -> Result<String> {
     Ok(format!("{CHECKSUM_PREFIX}{crc:08x}\",\n{body}"))
 }
 
-/// Reads a JSON file written by [`write_json`]: its checksum must match (a file changed by hand
-/// or damaged on disk is an error naming it). A file without a checksum line (written before
-/// checksums) is read as it is.
+/// Reads a JSON file written by [`write_json`]: its checksum must match and must be there (a
+/// file changed by hand, damaged on disk, or stripped of its checksum line is an error naming
+/// it).
 pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let plain = verified_json(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -100,7 +100,9 @@ pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> 
 
 /// `text` without its checksum line, once the checksum matches.
 fn verified_json(text: &str) -> std::result::Result<std::borrow::Cow<'_, str>, String> {
-    let Some(rest) = text.strip_prefix(CHECKSUM_PREFIX) else { return Ok(text.into()) };
+    let Some(rest) = text.strip_prefix(CHECKSUM_PREFIX) else {
+        return Err("has no checksum line (`\"crc32\": \"…\"` first): written by hand, damaged, or made by a gsl before checksums; remove the phase's DONE file to redo it".into());
+    };
     let (hex, body) = rest
         .split_once("\",\n")
         .filter(|(hex, _)| hex.len() == 8)
@@ -145,11 +147,17 @@ mod checksum_tests {
     }
 
     #[test]
-    fn files_from_before_checksums_still_read() {
+    fn a_file_without_its_checksum_line_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("old.json");
         std::fs::write(&path, "{\n  \"id\": \"a\",\n  \"rate\": 1.0\n}").unwrap();
-        assert_eq!(read_json::<Row>(&path).unwrap(), Row { id: "a".into(), rate: 1.0 });
+        let err = read_json::<Row>(&path).unwrap_err().to_string();
+        assert!(err.contains("old.json") && err.contains("no checksum"), "{err}");
+        // A misspelt key is no checksum either.
+        write_json(&path, &Row { id: "a".into(), rate: 1.0 }).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap().replacen("crc32", "crc23", 1);
+        std::fs::write(&path, text).unwrap();
+        assert!(read_json::<Row>(&path).unwrap_err().to_string().contains("no checksum"));
     }
 
     #[test]

@@ -345,9 +345,20 @@ fn edited_result_files_are_errors_not_panics() {
     let (table_text, part_text) =
         (std::fs::read_to_string(&table).unwrap(), std::fs::read_to_string(&part).unwrap());
     let mut t: serde_json::Value = serde_json::from_str(&table_text).unwrap();
+    t.as_object_mut().unwrap().remove("crc32").expect("a checksum line");
     // Out of the suite, then no rows at all.
     t["rows"][0]["variation"] = serde_json::json!(999);
+    // Without its checksum line: refused as such.
     std::fs::write(&table, t.to_string()).unwrap();
+    std::fs::remove_file(run.join("phases/partition/DONE")).unwrap();
+    err(
+        gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["table.json", "no checksum"],
+    );
+    std::fs::write(run.join("phases/partition/DONE"), b"").unwrap();
+    // With a valid checksum, the content is checked.
+    let checked = |v: &serde_json::Value| gsl::fsio::json_with_checksum(v).unwrap();
+    std::fs::write(&table, checked(&t)).unwrap();
     std::fs::remove_file(run.join("phases/partition/DONE")).unwrap();
     err(
         gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
@@ -356,7 +367,7 @@ fn edited_result_files_are_errors_not_panics() {
     let o = gsl().args(["report", p(&run)]).output().unwrap();
     assert!(o.status.code() != Some(101), "report panicked: {}", String::from_utf8_lossy(&o.stderr));
     t["rows"] = serde_json::json!([]);
-    std::fs::write(&table, t.to_string()).unwrap();
+    std::fs::write(&table, checked(&t)).unwrap();
     err(gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(), &["table.json", "no rows"]);
     // A change that leaves the content plausible (a success rate edited by hand) is caught by
     // the checksum every result file carries.
@@ -374,8 +385,9 @@ fn edited_result_files_are_errors_not_panics() {
     std::fs::write(run.join("phases/partition/DONE"), b"").unwrap();
     // More groups than k.
     let mut pr: serde_json::Value = serde_json::from_str(&part_text).unwrap();
+    pr.as_object_mut().unwrap().remove("crc32").expect("a checksum line");
     pr["groups"].as_array_mut().unwrap().push(serde_json::json!([0]));
-    std::fs::write(&part, pr.to_string()).unwrap();
+    std::fs::write(&part, checked(&pr)).unwrap();
     std::fs::remove_file(run.join("phases/specialist-0/DONE")).unwrap();
     err(
         gsl().args(["run", "--run-dir", p(&run), "--quiet"]).output().unwrap(),
