@@ -132,7 +132,14 @@ impl PpoConfig {
             self.target_kl.map_or("none".into(), |k| k.to_string()),
             "must be positive (or left out)",
         )?;
-        require(self.init_log_std.is_finite(), "init_log_std", self.init_log_std, "must be a finite number")?;
+        // e^10 is a standard deviation 10^4 times any action's range; e^±44 overflows an f32's
+        // variance and the first update is NaN.
+        require(
+            (-10.0..=10.0).contains(&self.init_log_std),
+            "init_log_std",
+            self.init_log_std,
+            "must lie in [-10, 10]",
+        )?;
         require(positive(self.obs_clip), "obs_clip", self.obs_clip, "must be positive")?;
         require(positive(self.reward_scale), "reward_scale", self.reward_scale, "must be positive")?;
         let hidden = format!("{:?}", self.hidden);

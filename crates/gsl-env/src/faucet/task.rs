@@ -472,8 +472,22 @@ impl TaskConfig {
         if self.control_hz > 10_000.0 {
             return Err(bad("control_hz", &self.control_hz, "must be at most 10,000"));
         }
-        if self.effector_start.iter().any(|v| !v.is_finite()) {
-            return Err(bad("effector_start", &format!("{:?}", self.effector_start), "is not finite"));
+        if self.effector_start.iter().any(|v| !v.is_finite() || v.abs() > 2.0) {
+            return Err(bad(
+                "effector_start",
+                &format!("{:?}", self.effector_start),
+                "must be finite and within 2 m of the origin on each axis (the scene is a metre across)",
+            ));
+        }
+        // Noise past these moves the faucet out of any arm's reach or spins it past a full turn.
+        let caps = [
+            ("xy_noise", self.xy_noise, 0.5, "m"),
+            ("effector_noise", self.effector_noise, 0.5, "m"),
+            ("yaw_noise", self.yaw_noise, std::f32::consts::PI, "rad (half a turn)"),
+            ("qpos_noise", self.qpos_noise, 1.0, "rad"),
+        ];
+        if let Some((k, v, cap, unit)) = caps.iter().find(|(_, v, cap, _)| v > cap) {
+            return Err(bad(k, v, &format!("must be at most {cap} {unit}")));
         }
         Ok(())
     }

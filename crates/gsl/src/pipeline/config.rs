@@ -609,6 +609,15 @@ impl RunConfig {
                 "[generalist] plateau_margin must be a non-negative number",
             ),
             (
+                self.executor.slurm.poll_seconds.is_finite()
+                    && (0.05..=86_400.0).contains(&self.executor.slurm.poll_seconds),
+                "[executor.slurm] poll_seconds must be a number of seconds from 0.05 to 86400 (a day)",
+            ),
+            (
+                self.suite.objects_meta.as_os_str().is_empty() || !self.suite.objects.as_os_str().is_empty(),
+                "[suite] objects_meta names the metadata of an objects folder: set objects too",
+            ),
+            (
                 self.generalist.plateau_test != PlateauTest::Slope
                     || self.generalist.plateau_window == 0
                     || self.generalist.plateau_window >= 3,
@@ -817,6 +826,22 @@ mod tests {
         assert_eq!(c.generalist.plateau_test, PlateauTest::Slope);
         let e = RunConfig::parse_over(paper, "[generalist]\nplateau_window = 2\n").unwrap_err();
         assert!(format!("{e:#}").contains("plateau_window"), "{e:#}");
+    }
+
+    #[test]
+    fn out_of_range_values_from_the_hostile_round_are_named() {
+        for (toml, key) in [
+            ("[executor.slurm]\npoll_seconds = inf\n", "poll_seconds"),
+            ("[executor.slurm]\npoll_seconds = 0.0\n", "poll_seconds"),
+            ("[suite]\nobjects_meta = \"meta.json\"\n", "objects_meta"),
+            ("[ppo]\ninit_log_std = 100.0\n", "init_log_std"),
+            ("[task]\neffector_start = [1e30, 0.0, 0.0]\n", "effector_start"),
+            ("[task]\nxy_noise = 1e30\n", "xy_noise"),
+            ("[task]\nyaw_noise = 7.0\n", "yaw_noise"),
+        ] {
+            let e = RunConfig::parse_over(RunConfig::default(), toml).unwrap_err();
+            assert!(format!("{e:#}").contains(key), "{toml}: {e:#}");
+        }
     }
 
     #[test]
