@@ -3,6 +3,10 @@
 //! synced, renamed over the target, and the folder synced, so a kill or a power cut at any
 //! moment leaves either the old file or the new one, never half of one. Files get the ordinary
 //! 0644 (tempfile creates 0600).
+//!
+//! And the one way a gsl crate reads a file a user named ([`read_capped`]): only a regular
+//! file, opened without blocking (a FIFO does not hang it), and never more than a cap chosen
+//! per kind of file (a link to `/dev/zero` does not fill memory).
 
 use std::io::Write;
 use std::path::Path;
@@ -47,8 +51,102 @@ pub fn persist(tmp: &Path, path: &Path) -> std::io::Result<()> {
     sync_dir(parent(path))
 }
 
+/// Why [`read_capped`] refused a file (the caller names the file).
+#[derive(Debug)]
+pub enum ReadError {
+    Io(std::io::Error),
+    /// A FIFO, a device, a socket or a folder.
+    NotRegular,
+    /// Larger than the cap for its kind.
+    TooLarge {
+        cap: u64,
+    },
+}
+
+impl std::fmt::Display for ReadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReadError::Io(e) => write!(f, "cannot read: {e}"),
+            ReadError::NotRegular => write!(f, "not a regular file (a FIFO, device, socket or folder)"),
+            ReadError::TooLarge { cap } => {
+                write!(f, "larger than the {} allowed for this kind of file", human(*cap))
+            }
+        }
+    }
+}
+
+impl std::error::Error for ReadError {}
+
+fn human(bytes: u64) -> String {
+    match bytes {
+        b if b >= 1 << 30 && b % (1 << 30) == 0 => format!("{} GiB", b >> 30),
+        b if b >= 1 << 20 && b % (1 << 20) == 0 => format!("{} MiB", b >> 20),
+        b if b >= 1 << 10 && b % (1 << 10) == 0 => format!("{} KiB", b >> 10),
+        b => format!("{b} bytes"),
+    }
+}
+
+/// The bytes of `path`, which must be a regular file of at most `cap` bytes. Opened
+/// non-blocking, so a FIFO is refused instead of waited on; read through a limit, so a file
+/// that grows or lies about its size (`/proc`, a device behind a link) stops at the cap.
+pub fn read_capped(path: &Path, cap: u64) -> Result<Vec<u8>, ReadError> {
+    use std::io::Read;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NONBLOCK);
+    let file = options.open(path).map_err(ReadError::Io)?;
+    let meta = file.metadata().map_err(ReadError::Io)?;
+    if !meta.is_file() {
+        return Err(ReadError::NotRegular);
+    }
+    if meta.len() > cap {
+        return Err(ReadError::TooLarge { cap });
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(cap + 1).read_to_end(&mut bytes).map_err(ReadError::Io)?;
+    if bytes.len() as u64 > cap {
+        return Err(ReadError::TooLarge { cap });
+    }
+    Ok(bytes)
+}
+
+/// [`read_capped`] for a UTF-8 text file.
+pub fn read_text_capped(path: &Path, cap: u64) -> Result<String, ReadError> {
+    String::from_utf8(read_capped(path, cap)?).map_err(|e| {
+        ReadError::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+    })
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn reads_refuse_fifos_folders_and_files_over_the_cap() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.toml");
+        std::fs::write(&file, b"x = 1\n").unwrap();
+        assert_eq!(read_capped(&file, 6).unwrap(), b"x = 1\n");
+        assert!(matches!(read_capped(&file, 5), Err(ReadError::TooLarge { cap: 5 })));
+        assert!(matches!(read_capped(dir.path(), 100), Err(ReadError::NotRegular)));
+        #[cfg(unix)]
+        {
+            let fifo = dir.path().join("fifo");
+            let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+            assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+            // Returns at once (no writer ever comes).
+            assert!(matches!(read_capped(&fifo, 100), Err(ReadError::NotRegular)));
+            // A link to an endless device: refused as what it leads to.
+            let zero = dir.path().join("zero");
+            std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+            assert!(matches!(read_capped(&zero, 100), Err(ReadError::NotRegular)));
+        }
+        let err = read_text_capped(&file, 2).unwrap_err().to_string();
+        assert!(err.contains("2 bytes"), "{err}");
+    }
+
     use super::*;
 
     #[test]

@@ -216,7 +216,9 @@ impl PointNet2 {
     /// tensors; sampling settings from metadata keys `sa{k}.npoint|radius|nsample` when given,
     /// else the SSG defaults.
     pub fn load(path: &Path) -> Result<PointNet2, WeightsError> {
-        let bytes = std::fs::read(path)
+        // The shipped network is 1.8 MB; the full-size PointNet++ SSG about 7 MB.
+        const MAX_WEIGHTS_BYTES: u64 = 1 << 30;
+        let bytes = gsl_io::read_capped(path, MAX_WEIGHTS_BYTES)
             .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
         PointNet2::from_bytes(&bytes, path)
     }

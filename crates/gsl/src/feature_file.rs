@@ -63,9 +63,12 @@ pub fn ids_sidecar(npy: &Path) -> PathBuf {
     npy.with_extension("ids.csv")
 }
 
+/// Largest `.npy` feature file read: 100,000 objects × 1,024 f64 features is 800 MB.
+pub const MAX_FEATURE_FILE_BYTES: u64 = 1 << 30;
+
 fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let npy_err = |message: String| FeatureFileError::Npy { path: path.to_owned(), message };
-    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES).map_err(|e| npy_err(e.to_string()))?;
     let arr = gsl_pointcloud::npy::read(&bytes).map_err(npy_err)?;
     let shape = arr.shape;
     if shape.len() != 2 {
@@ -101,6 +104,14 @@ fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
 }
 
 fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>, FeatureFileError> {
+    // Checked as a regular file first: a FIFO would block the reader forever.
+    let meta = std::fs::metadata(path).map_err(io_err(path))?;
+    if !meta.is_file() || meta.len() > MAX_FEATURE_FILE_BYTES {
+        return Err(FeatureFileError::Io {
+            path: path.to_owned(),
+            error: std::io::Error::other(gsl_io::ReadError::NotRegular.to_string()),
+        });
+    }
     let file = std::fs::File::open(path).map_err(io_err(path))?;
     Ok(csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(file))
 }

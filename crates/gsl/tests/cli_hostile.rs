@@ -432,3 +432,52 @@ fn degenerate_collision_meshes_are_named_errors_not_panics() {
         err(gsl().args(["env", "--objects", p(&objs), "list"]).output().unwrap(), &[needle]);
     }
 }
+
+/// Issue 38, round two: inputs that hung, read without bound, or reached outside `--objects`.
+#[test]
+fn fifos_endless_files_and_escaping_object_ids_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mkfifo = |path: &std::path::Path| {
+        let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    };
+    // --config as a FIFO (hung) and as a link to /dev/zero (read until out of memory).
+    let fifo = dir.path().join("config.toml");
+    mkfifo(&fifo);
+    err(
+        gsl().args(["run", "--config", p(&fifo), "--print-config"]).output().unwrap(),
+        &["config.toml", "not a regular file"],
+    );
+    let zero = dir.path().join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    err(
+        gsl().args(["run", "--config", p(&zero), "--print-config"]).output().unwrap(),
+        &["zero.toml", "not a regular file"],
+    );
+    // info.json as a FIFO beside a loadable object: listed, not hung.
+    let objs = dir.path().join("objs");
+    one_hinge_object(
+        &objs,
+        "handle",
+        r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
+        r#"<visual><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></visual><collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></collision>"#,
+    );
+    mkfifo(&objs.join("thing/info.json"));
+    common::ok(gsl().args(["env", "--objects", p(&objs), "list"]).output().unwrap());
+    // Metadata whose ids leave the objects folder.
+    let outside = dir.path().join("outside");
+    one_hinge_object(
+        &outside,
+        "handle",
+        r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
+        r#"<visual><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></visual><collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></collision>"#,
+    );
+    for id in ["../outside/thing".to_string(), outside.join("thing").display().to_string()] {
+        let meta = dir.path().join("meta.json");
+        std::fs::write(&meta, serde_json::json!({ id.clone(): {"scale": 1.0} }).to_string()).unwrap();
+        err(
+            gsl().args(["env", "--objects", p(&objs), "--objects-meta", p(&meta), "list"]).output().unwrap(),
+            &["meta.json", "is not a folder name"],
+        );
+    }
+}

@@ -153,7 +153,8 @@ impl FaucetSuite {
         let meta: Option<BTreeMap<String, ObjectMeta>> = match meta_file {
             None => None,
             Some(f) => {
-                let text = std::fs::read_to_string(f).map_err(|e| folder(f, format!("cannot read: {e}")))?;
+                // ManiSkill2's info_faucet_train.json is 32 KB.
+                let text = gsl_io::read_text_capped(f, 64 << 20).map_err(|e| folder(f, e.to_string()))?;
                 Some(serde_json::from_str(&text).map_err(|e| {
                     folder(f, format!("not a metadata file ({{\"<object id>\": {{\"scale\": .., \"offset\": [..], \"semantics\": [..]}}}}): {e}"))
                 })?)
@@ -161,6 +162,19 @@ impl FaucetSuite {
         };
         let folders: Vec<std::path::PathBuf> = match &meta {
             Some(m) => {
+                // An object id names a folder directly under `dir`: never a path that leaves it.
+                let one_name = |id: &str| {
+                    let mut parts = std::path::Path::new(id).components();
+                    matches!((parts.next(), parts.next()), (Some(std::path::Component::Normal(_)), None))
+                        && !id.contains('/')
+                        && !id.contains('\\')
+                };
+                if let Some(bad) = m.keys().find(|id| !one_name(id)) {
+                    return Err(folder(
+                        meta_file.expect("meta"),
+                        format!("object id {bad:?} is not a folder name under {} (no '/', '..' or absolute paths)", dir.display()),
+                    ));
+                }
                 let missing: Vec<&str> = m
                     .keys()
                     .filter(|id| urdf::urdf_path(&dir.join(id)).is_none())
@@ -204,7 +218,8 @@ impl FaucetSuite {
                 let id = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 let m = meta.as_ref().and_then(|m| m.get(&id));
                 let (mut obj, report) = urdf::load_with(f, m)?;
-                let info: Option<FaucetInfo> = std::fs::read_to_string(f.join("info.json"))
+                // `gsl env export` writes about 2 KB; anything unreadable is no info.
+                let info: Option<FaucetInfo> = gsl_io::read_text_capped(&f.join("info.json"), 1 << 20)
                     .ok()
                     .and_then(|t| serde_json::from_str(&t).ok());
                 let (scale, scale_from) = match (m.and_then(|m| m.scale), &info) {

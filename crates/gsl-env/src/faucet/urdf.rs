@@ -194,16 +194,8 @@ pub fn urdf_path(dir: &Path) -> Option<PathBuf> {
 pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Reads a text file that must be a regular file of at most [`MAX_FILE_BYTES`].
-fn read_text(path: &Path) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(format!("{} bytes, more than the {} MiB allowed", meta.len(), MAX_FILE_BYTES >> 20));
-    }
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+pub(crate) fn read_text(path: &Path) -> Result<String, String> {
+    gsl_io::read_text_capped(path, MAX_FILE_BYTES).map_err(|e| e.to_string())
 }
 
 /// Per-object metadata in ManiSkill2's format (`mani_skill2/assets/partnet_mobility/meta/

@@ -655,10 +655,14 @@ impl RunConfig {
     }
 }
 
+/// Largest config file read: a resolved config is about 4 KiB; 16 MiB leaves room for any
+/// hand-written list of arms, and keeps `--config /dev/zero` from filling memory.
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
+
 /// A TOML file as a table; an error names the file (and the line, see [`parse_toml`]).
 pub fn read_toml(path: &Path) -> Result<toml::Table> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+    let text = gsl_io::read_text_capped(path, MAX_CONFIG_BYTES)
+        .with_context(|| format!("cannot read config {}", path.display()))?;
     parse_toml(&text).with_context(|| path.display().to_string())
 }
 
