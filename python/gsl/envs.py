@@ -43,7 +43,8 @@ class TurnFaucetEnv(gym.Env):
     Arguments mirror `gsl env` and the `[task]` config: `agent` ("panda" | "fingertip"), `obs`
     ("maniskill" | "privileged"), `controller` ("pd_ee_delta_pose" | "pd_joint_delta_pos" for the
     Panda, "pd_ee_delta_pos" for the fingertip), `task` (a dict of any other `[task]` keys, e.g.
-    `{"max_steps": 100}`), `suite_size`/`suite_seed` (the built-in suite) or `objects` (a folder)
+    `{"max_steps": 100}`), `suite_size`/`suite_seed`/`suite_version` (the built-in suite; the
+    version defaults to the agent's, 2 for the Panda and 1 for the fingertip) or `objects` (a folder)
     with `objects_meta` (ManiSkill2's info JSON), and `variations` (ids or indices episodes
     draw from; all by default).
 
@@ -71,6 +72,7 @@ class TurnFaucetEnv(gym.Env):
         render_mode: Optional[str] = None,
         render_size: int = 256,
         camera: str = "closeup",
+        suite_version: Optional[int] = None,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r} is not supported (valid: rgb_array)")
@@ -82,6 +84,7 @@ class TurnFaucetEnv(gym.Env):
             suite_seed,
             None if objects is None else str(objects),
             None if objects_meta is None else str(objects_meta),
+            None if suite_version is None else int(suite_version),
         )
         #: Spaces, rates, obs/action names and the suite's variation ids (`gsl env spec --json`).
         self.task_spec: dict = self._core.spec()
@@ -186,10 +189,13 @@ class TurnFaucetVecEnv(VectorEnv):
         objects_meta: Optional[str] = None,
         variations: Optional[Sequence[Union[int, str]]] = None,
         render_mode: Optional[str] = None,
+        suite_version: Optional[int] = None,
     ):
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported (this environment has none yet)")
-        probe = TurnFaucetEnv(agent, obs, controller, task, suite_size, suite_seed, objects, objects_meta, variations)
+        probe = TurnFaucetEnv(
+            agent, obs, controller, task, suite_size, suite_seed, objects, objects_meta, variations, suite_version=suite_version
+        )
         self.task_spec = probe.task_spec
         self.variation_ids = probe.variation_ids
         self._core = _gsl.FaucetVecEnv(
@@ -201,6 +207,7 @@ class TurnFaucetVecEnv(VectorEnv):
             None if objects_meta is None else str(objects_meta),
             probe.variations,
             0,
+            None if suite_version is None else int(suite_version),
         )
         self.num_envs = int(num_envs)
         self.single_observation_space, self.single_action_space = probe.observation_space, probe.action_space

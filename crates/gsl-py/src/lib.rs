@@ -4,7 +4,8 @@
 //! the Rust message; stepping runs with the GIL released.
 
 use gsl_env::faucet::expert::Expert;
-use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::faucet::task::AgentKind;
+use gsl_env::faucet::{FaucetSuite, SuiteVersion, TaskConfig, TurnFaucet};
 use gsl_env::{Env, VecEnv};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -23,13 +24,20 @@ fn task_config(task_json: &str) -> PyResult<TaskConfig> {
     TaskConfig::with_overrides(&keys).map_err(|e| value_error(format!("task: {e}")))
 }
 
-/// The built-in suite, or the objects in a folder (with optional ManiSkill2-style metadata).
+/// The built-in suite (`suite_version`, else the agent's: `docs/suite-v2.md`), or the objects in
+/// a folder (with optional ManiSkill2-style metadata).
 fn load_suite(
     suite_size: usize,
     suite_seed: u64,
     objects: Option<&str>,
     objects_meta: Option<&str>,
+    suite_version: Option<u32>,
+    agent: AgentKind,
 ) -> PyResult<Arc<FaucetSuite>> {
+    let version = match suite_version {
+        Some(n) => SuiteVersion::try_from(n).map_err(value_error)?,
+        None => agent.default_suite(),
+    };
     let suite = match objects {
         Some(dir) => {
             FaucetSuite::from_dir_with(std::path::Path::new(dir), objects_meta.map(std::path::Path::new))
@@ -38,7 +46,7 @@ fn load_suite(
         None if objects_meta.is_some() => {
             Err(value_error("objects_meta needs objects (a folder of objects)"))
         }
-        None => FaucetSuite::builtin(suite_size, suite_seed).map_err(value_error),
+        None => FaucetSuite::procedural(version, suite_size, suite_seed).map_err(value_error),
     };
     suite.map(Arc::new)
 }
@@ -61,16 +69,17 @@ struct FaucetEnv {
 #[pymethods]
 impl FaucetEnv {
     #[new]
-    #[pyo3(signature = (task_json = "{}", suite_size = 60, suite_seed = 0, objects = None, objects_meta = None))]
+    #[pyo3(signature = (task_json = "{}", suite_size = 60, suite_seed = 0, objects = None, objects_meta = None, suite_version = None))]
     fn new(
         task_json: &str,
         suite_size: usize,
         suite_seed: u64,
         objects: Option<&str>,
         objects_meta: Option<&str>,
+        suite_version: Option<u32>,
     ) -> PyResult<Self> {
         let task = task_config(task_json)?;
-        let suite = load_suite(suite_size, suite_seed, objects, objects_meta)?;
+        let suite = load_suite(suite_size, suite_seed, objects, objects_meta, suite_version, task.agent)?;
         Ok(FaucetEnv { env: TurnFaucet::new(suite, task), expert: Expert::default() })
     }
 
@@ -195,7 +204,7 @@ fn rows<'py>(py: Python<'py>, flat: Vec<f32>, b: usize, d: usize) -> PyResult<Bo
 #[pymethods]
 impl FaucetVecEnv {
     #[new]
-    #[pyo3(signature = (num_envs, task_json = "{}", suite_size = 60, suite_seed = 0, objects = None, objects_meta = None, variations = None, seed = 0))]
+    #[pyo3(signature = (num_envs, task_json = "{}", suite_size = 60, suite_seed = 0, objects = None, objects_meta = None, variations = None, seed = 0, suite_version = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         num_envs: usize,
@@ -206,12 +215,13 @@ impl FaucetVecEnv {
         objects_meta: Option<&str>,
         variations: Option<Vec<usize>>,
         seed: u64,
+        suite_version: Option<u32>,
     ) -> PyResult<Self> {
         if num_envs == 0 || num_envs > 4096 {
             return Err(value_error(format!("num_envs = {num_envs} must be between 1 and 4096")));
         }
         let task = task_config(task_json)?;
-        let suite = load_suite(suite_size, suite_seed, objects, objects_meta)?;
+        let suite = load_suite(suite_size, suite_seed, objects, objects_meta, suite_version, task.agent)?;
         let variations = variations.unwrap_or_else(|| (0..suite.len()).collect());
         let envs = (0..num_envs).map(|_| TurnFaucet::new(suite.clone(), task.clone())).collect();
         let envs = VecEnv::new(envs, variations, seed).map_err(value_error)?;
@@ -343,7 +353,7 @@ fn partition<'py>(
 /// `gsl.features`' core: (ids, [n, d] float64 features) of the built-in suite or a folder's
 /// objects, computed as `gsl features` computes them (the same numbers it writes to its .npy).
 #[pyfunction]
-#[pyo3(signature = (objects = None, objects_meta = None, suite_size = 60, suite_seed = 0, encoder = "pointnet2", weights = None, points = 10_000, seed = 0))]
+#[pyo3(signature = (objects = None, objects_meta = None, suite_size = 60, suite_seed = 0, encoder = "pointnet2", weights = None, points = 10_000, seed = 0, suite_version = None))]
 #[allow(clippy::too_many_arguments)]
 fn features<'py>(
     py: Python<'py>,
@@ -355,6 +365,7 @@ fn features<'py>(
     weights: Option<&str>,
     points: usize,
     seed: u64,
+    suite_version: Option<u32>,
 ) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>)> {
     let encoder: gsl::features::Encoder = encoder.parse().map_err(value_error)?;
     // As `gsl features`: a suite (built-in, or a folder read through its metadata) is sampled
@@ -363,7 +374,15 @@ fn features<'py>(
         (Some(dir), None) => {
             gsl::features::objects_in(std::path::Path::new(dir)).map_err(|e| value_error(format!("{e:#}")))?
         }
-        _ => gsl::features::suite_objects(&*load_suite(suite_size, suite_seed, objects, objects_meta)?),
+        // The Panda's suite, as `gsl features --suite faucet`.
+        _ => gsl::features::suite_objects(&*load_suite(
+            suite_size,
+            suite_seed,
+            objects,
+            objects_meta,
+            suite_version,
+            AgentKind::Panda,
+        )?),
     };
     let weights = weights.map(std::path::PathBuf::from);
     let feats = py
