@@ -481,3 +481,95 @@ fn fifos_endless_files_and_escaping_object_ids_are_refused() {
         );
     }
 }
+
+/// Two drivers started at once on a new directory, 200 times: the one the lock turns away never
+/// removes the directory or the lock from under the one that holds it, and a third start while
+/// the holder runs is turned away too.
+#[test]
+fn racing_starts_leave_one_driver_and_its_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    for i in 0..200 {
+        let run = dir.path().join(format!("run-{i}"));
+        let start = || {
+            gsl()
+                .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        let (mut a, mut b) = (start(), start());
+        // The loser exits at once; the winner trains (seconds).
+        let t0 = std::time::Instant::now();
+        let loser = loop {
+            if a.try_wait().unwrap().is_some() {
+                break Some(0);
+            }
+            if b.try_wait().unwrap().is_some() {
+                break Some(1);
+            }
+            if t0.elapsed().as_secs() > 30 {
+                break None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        };
+        let (mut winner, lost) = match loser {
+            Some(0) => (b, a),
+            Some(_) => (a, b),
+            None => panic!("pair {i}: neither start exited"),
+        };
+        let out = lost.wait_with_output().unwrap();
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && said.contains("is in use"), "pair {i}: {said}");
+        assert!(run.join(".lock").exists(), "pair {i}: the loser removed the directory or its lock");
+        let third =
+            gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]).output().unwrap();
+        assert!(
+            String::from_utf8_lossy(&third.stderr).contains("is in use"),
+            "pair {i}: a third driver started"
+        );
+        winner.kill().unwrap();
+        winner.wait().unwrap();
+    }
+}
+
+/// The directory a kill leaves while `config.toml` is first written (the lock and a temporary)
+/// starts afresh; someone else's `config.toml` gets nothing written beside it; `gsl train`
+/// refuses a run directory instead of writing over its config.
+#[test]
+fn half_made_and_foreign_directories_are_handled_without_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    let half = dir.path().join("half");
+    std::fs::create_dir(&half).unwrap();
+    std::fs::write(half.join(".lock"), b"").unwrap();
+    std::fs::write(half.join(".gsl-abc123.tmp"), b"[seed]").unwrap();
+    let mut start = gsl()
+        .args(["run", "--config", p(&cfg), "--run-dir", p(&half), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !half.join("gsl-run.json").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    start.kill().unwrap();
+    start.wait().unwrap();
+    assert!(half.join("config.toml").exists(), "the half-made directory did not start");
+    assert!(!half.join(".gsl-abc123.tmp").exists(), "the old temporary is still there");
+    let foreign = dir.path().join("foreign");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("config.toml"), b"[server]\nport = 80\n").unwrap();
+    err(gsl().args(["run", "--run-dir", p(&foreign), "--quiet"]).output().unwrap(), &["config.toml"]);
+    let names: Vec<_> = std::fs::read_dir(&foreign).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("config.toml")], "files were added");
+    let run = dir.path().join("run");
+    std::fs::create_dir(&run).unwrap();
+    std::fs::write(run.join("gsl-run.json"), b"{}").unwrap();
+    err(
+        gsl().args(["train", "--env", "faucet", "--out", p(&run), "--steps", "100"]).output().unwrap(),
+        &["not a `gsl train` output"],
+    );
+}

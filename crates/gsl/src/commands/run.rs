@@ -106,22 +106,39 @@ pub fn run(args: &RunArgs) -> Result<()> {
 }
 
 /// Runs `open` on `dir` under its lock, so a second driver on the same directory fails at
-/// once. A directory this call created is removed again if `open` fails before writing anything
-/// into it (a bad config or objects folder leaves nothing behind); one with results stays.
+/// once. If `open` fails, what this call added goes again, and only that, while it still holds
+/// the lock: the lock file if it made it, then the directory if it made it and nothing else is
+/// inside (a bad config or objects folder leaves nothing behind; results always stay). A call
+/// turned away by the lock removes nothing: the directory and the lock are the holder's.
 fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> Result<(DirLock, T)> {
-    let existed = dir.exists();
-    if !existed {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
     }
-    let cleanup = |e: anyhow::Error| {
-        if !existed && crate::pipeline::only_lock_inside(dir).unwrap_or(false) {
-            let _ = std::fs::remove_dir_all(dir);
-        }
-        e
+    // `create_dir`, not `create_dir_all`: of two starts racing on a new directory, exactly one
+    // learns that it made it.
+    let made_dir = match std::fs::create_dir(dir) {
+        Ok(()) => true,
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && dir.is_dir() => false,
+        Err(e) => return Err(e).with_context(|| format!("cannot create {}", dir.display())),
     };
-    let lock = DirLock::acquire(dir, what).map_err(cleanup)?;
-    let value = open(dir).map_err(cleanup)?;
-    Ok((lock, value))
+    let lock_path = dir.join(crate::pipeline::lock::LOCK_FILE);
+    let made_lock = !lock_path.exists();
+    let lock = DirLock::acquire(dir, what)?;
+    match open(dir) {
+        Ok(value) => Ok((lock, value)),
+        Err(e) => {
+            if made_lock || made_dir {
+                let _ = std::fs::remove_file(&lock_path);
+            }
+            if made_dir {
+                // Fails, and so keeps the directory, if anything but our own files is inside.
+                crate::pipeline::remove_own_temporaries(dir);
+                let _ = std::fs::remove_dir(dir);
+            }
+            drop(lock);
+            Err(e)
+        }
+    }
 }
 
 fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {

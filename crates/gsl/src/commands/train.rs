@@ -133,6 +133,13 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
         }
         cfg = saved;
+    } else if dir.join(crate::pipeline::MARKER_FILE).exists()
+        || crate::pipeline::layout::phases_dir(dir).exists()
+    {
+        bail!(
+            "{} is a `gsl run` or `gsl experiment` directory, not a `gsl train` output: choose another --out",
+            dir.display()
+        );
     } else if gsl_rl::checkpoint::has_checkpoint(dir) {
         bail!("{} already holds a run; pass --resume to continue it or choose another --out", dir.display());
     }

@@ -64,11 +64,28 @@ fn config_hash(text: &str) -> String {
 pub(crate) fn only_lock_inside(dir: &Path) -> Result<bool> {
     let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
     for e in entries {
-        if e?.file_name() != lock::LOCK_FILE {
+        let name = e?.file_name();
+        if name != lock::LOCK_FILE && !is_own_temporary(&name) {
             return Ok(false);
         }
     }
     Ok(true)
+}
+
+/// A temporary file of `gsl_io::write_atomic` (`.gsl-*.tmp`), left behind by a kill mid-write.
+fn is_own_temporary(name: &std::ffi::OsStr) -> bool {
+    name.to_str().is_some_and(|n| n.starts_with(".gsl-") && n.ends_with(".tmp"))
+}
+
+/// Removes the `.gsl-*.tmp` files a kill left directly in `dir` (call under its lock).
+pub(crate) fn remove_own_temporaries(dir: &Path) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            if is_own_temporary(&e.file_name()) && e.file_type().is_ok_and(|t| t.is_file()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }
 
 /// An open run directory with its resolved config and the suite it runs on.
@@ -112,6 +129,9 @@ impl Run {
             let text =
                 std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
             let hash = config_hash(&text);
+            // Parsed before anything is written: someone else's config.toml gets nothing added.
+            let saved = RunConfig::parse_saved(&text)
+                .with_context(|| format!("{}: not a gsl run config", path.display()))?;
             if marker_path.exists() {
                 let marker: Marker = read_json(&marker_path)?;
                 if marker.config_hash != hash {
@@ -125,8 +145,6 @@ impl Run {
                 // A run directory made before the marker existed: adopt it.
                 write_json(&marker_path, &Marker { kind: "run".into(), config_hash: hash })?;
             }
-            let saved = RunConfig::parse_saved(&text)
-                .with_context(|| format!("{}: not a gsl run config", path.display()))?;
             match requested {
                 Some(r) if !r.same_run(&saved) => bail!(
                     "{} was made by another config (see {}); run without --preset/--config/--seed to resume it, or pick a new --run-dir",
@@ -140,6 +158,10 @@ impl Run {
         } else {
             let cfg = requested.unwrap_or_else(|| RunConfig::preset(config::Preset::Quick));
             cfg.validate()?;
+            // A start killed while it wrote config.toml left its temporary: ours, under our lock.
+            if dir.exists() {
+                remove_own_temporaries(dir);
+            }
             // The suite before anything is written: a folder too small for k fails here.
             let suite = cfg.suite.load()?;
             cfg.check_suite(&suite)?;
