@@ -573,3 +573,24 @@ fn half_made_and_foreign_directories_are_handled_without_damage() {
         &["not a `gsl train` output"],
     );
 }
+
+/// `[partition] features` naming a missing file fails at the start, not after the generalist,
+/// and leaves no run directory behind.
+#[test]
+fn a_missing_feature_file_fails_before_the_first_phase() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("f.toml");
+    std::fs::write(
+        &cfg,
+        common::TINY.replace("[partition]\n", "[partition]\nfeatures = \"/nonexistent.npy\"\n"),
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    let t0 = std::time::Instant::now();
+    err(
+        gsl().args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"]).output().unwrap(),
+        &["[partition] features", "nonexistent.npy"],
+    );
+    assert!(t0.elapsed().as_secs() < 20, "it trained first");
+    assert!(!run.exists(), "a run directory was left behind");
+}

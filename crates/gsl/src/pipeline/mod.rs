@@ -165,6 +165,7 @@ impl Run {
             // The suite before anything is written: a folder too small for k fails here.
             let suite = cfg.suite.load()?;
             cfg.check_suite(&suite)?;
+            check_feature_file(&cfg, &suite)?;
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
             let text = cfg.to_toml();
             write_atomic(&path, text.as_bytes())?;
@@ -172,6 +173,7 @@ impl Run {
             return Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress });
         };
         let suite = cfg.suite.load()?;
+        check_feature_file(&cfg, &suite)?;
         Ok(Run { dir: dir.to_owned(), cfg, suite: Arc::new(suite), progress })
     }
 
@@ -753,6 +755,16 @@ fn lower_half(rows: &[VariationEval], mode: crate::training::EvalMode) -> Vec<us
     let mut picked: Vec<usize> = sorted[..rows.len() / 2].iter().map(|r| r.variation).collect();
     picked.sort_unstable();
     picked
+}
+
+/// A run's `[partition] features` file, read and matched to the suite before the first phase
+/// (not after hours of generalist): it exists, parses and has a row for every object.
+fn check_feature_file(cfg: &RunConfig, suite: &FaucetSuite) -> Result<()> {
+    if cfg.partition.features.as_os_str().is_empty() {
+        return Ok(());
+    }
+    let ids: Vec<String> = suite.variations.iter().map(|v| v.id.clone()).collect();
+    features_from_file(&cfg.partition.features, &ids).map(|_| ())
 }
 
 /// The rows of a features file for these ids, in their order; a missing id is an error.
