@@ -51,6 +51,45 @@ pub fn persist(tmp: &Path, path: &Path) -> std::io::Result<()> {
     sync_dir(parent(path))
 }
 
+/// Makes `base/rel` a folder (each missing part created), refusing to go through a link or a
+/// non-folder on the way: what an output folder's writer calls before writing under it, so a
+/// link planted inside `--out` (`OUT/faucet-0000 -> /elsewhere`) is an error, never a way out.
+/// `base` itself is the caller's (checked by it); `rel` must be relative, without `..`.
+pub fn real_dir_under(base: &Path, rel: &Path) -> std::io::Result<std::path::PathBuf> {
+    use std::io::{Error, ErrorKind};
+    let mut at = base.to_path_buf();
+    for part in rel.components() {
+        let std::path::Component::Normal(name) = part else {
+            return Err(Error::new(
+                ErrorKind::InvalidInput,
+                format!("{}: not a plain relative path", rel.display()),
+            ));
+        };
+        at.push(name);
+        match std::fs::symlink_metadata(&at) {
+            Ok(m) if m.file_type().is_dir() => {}
+            Ok(_) => {
+                return Err(Error::new(
+                    ErrorKind::AlreadyExists,
+                    format!(
+                        "{}: a link or a file, not a folder: nothing is written through it",
+                        at.display()
+                    ),
+                ))
+            }
+            Err(e) if e.kind() == ErrorKind::NotFound => match std::fs::create_dir(&at) {
+                Ok(()) => {}
+                // Made by someone else meanwhile: fine if it is a real folder.
+                Err(e)
+                    if e.kind() == ErrorKind::AlreadyExists && std::fs::symlink_metadata(&at)?.is_dir() => {}
+                Err(e) => return Err(e),
+            },
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(at)
+}
+
 /// Why [`read_capped`] refused a file (the caller names the file).
 #[derive(Debug)]
 pub enum ReadError {
@@ -123,6 +162,24 @@ pub fn read_text_capped(path: &Path, cap: u64) -> Result<String, ReadError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn folders_under_an_output_never_go_through_a_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let (out, victim) = (dir.path().join("out"), dir.path().join("victim"));
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::create_dir_all(&victim).unwrap();
+        assert_eq!(real_dir_under(&out, Path::new("a/b")).unwrap(), out.join("a/b"));
+        assert!(out.join("a/b").is_dir());
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&victim, out.join("faucet-0000")).unwrap();
+            let e = real_dir_under(&out, Path::new("faucet-0000/textured_objs")).unwrap_err();
+            assert!(e.to_string().contains("a link"), "{e}");
+            assert_eq!(std::fs::read_dir(&victim).unwrap().count(), 0, "written through the link");
+        }
+        assert!(real_dir_under(&out, Path::new("../x")).is_err());
+    }
+
     #[test]
     fn reads_refuse_fifos_folders_and_files_over_the_cap() {
         let dir = tempfile::tempdir().unwrap();

@@ -594,3 +594,18 @@ fn a_missing_feature_file_fails_before_the_first_phase() {
     assert!(t0.elapsed().as_secs() < 20, "it trained first");
     assert!(!run.exists(), "a run directory was left behind");
 }
+
+/// A link planted inside `--out` is an error, never a way to write elsewhere.
+#[test]
+fn export_never_writes_through_a_link_inside_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, victim) = (dir.path().join("E"), dir.path().join("victim"));
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::create_dir_all(&victim).unwrap();
+    std::os::unix::fs::symlink(&victim, out.join("faucet-0000")).unwrap();
+    err(
+        gsl().args(["env", "--suite-size", "2", "export", "--out", p(&out), "--force"]).output().unwrap(),
+        &["faucet-0000", "a link"],
+    );
+    assert_eq!(std::fs::read_dir(&victim).unwrap().count(), 0, "wrote into the link's target");
+}

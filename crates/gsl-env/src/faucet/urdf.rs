@@ -176,9 +176,11 @@ pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
                 format!("{}: file '{rel}' would leave the object's folder", obj.name),
             ));
         }
-        let path = root.join(&rel);
-        let parent = path.parent().expect("files live in folders");
-        std::fs::create_dir_all(parent)?;
+        // Folders made under `dir` one by one, none of them a link: a link planted in the output
+        // folder is an error, not a way to write elsewhere.
+        let rel_dir = Path::new(file_stem_for(&obj.name).as_str()).join(p.parent().unwrap_or(Path::new("")));
+        let parent = gsl_io::real_dir_under(dir, &rel_dir)?;
+        let path = parent.join(p.file_name().expect("files have names"));
         gsl_io::write_atomic(&path, text.as_bytes())?;
     }
     Ok(root)

@@ -57,6 +57,10 @@ pub fn run(args: &FeaturesArgs) -> Result<()> {
     let (n, d) = (feats.len(), feats[0].len());
     let flat: Vec<f64> = feats.iter().flat_map(|f| f.iter().map(|&v| f64::from(v))).collect();
     let ids: Vec<String> = objects.iter().map(|(id, _)| id.clone()).collect();
+    // Checked again now: a link or FIFO put at --out while the features were computed (minutes
+    // for a large suite) is refused, not replaced.
+    crate::fsio::check_output_file(&args.out, args.force)?;
+    crate::fsio::check_output_file(&ids_sidecar(&args.out), args.force)?;
     write_atomic(&args.out, &npy_bytes(n, d, &flat)?)?;
     write_atomic(&ids_sidecar(&args.out), &ids_csv_bytes(&ids))?;
     outln!(
