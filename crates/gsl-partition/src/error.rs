@@ -24,6 +24,8 @@ pub enum PartitionError {
     PcaExceedsRows { dims: usize, n: usize },
     #[error("row {row} has zero L2 norm and cannot be normalised (use --no-normalize, or drop the row)")]
     ZeroNorm { row: usize },
+    #[error("{method} on {n} rows with k = {k} needs {n} x {k} (point, group) pairs, more than the {max} it takes (memory and time grow with n x k): lower k, or use kmeans or random")]
+    TooManyPairs { n: usize, k: usize, method: &'static str, max: usize },
     #[error("n_init must be at least 1")]
     ZeroNInit,
     #[error("n_init = {n_init} restarts: at most {max}")]

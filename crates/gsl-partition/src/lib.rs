@@ -138,6 +138,7 @@ impl Partition {
     /// The paper's balanced clustering: k-means centroids, then the greedy distance-table rule.
     pub fn balanced_greedy(points: &Points, k: usize, seed: u64, n_init: usize) -> Result<Partition> {
         check_k(points.n(), k)?;
+        check_pairs(points.n(), k, Method::BalancedGreedy)?;
         check_n_init(n_init)?;
         let centroids = kmeans::kmeans(points, k, seed, n_init).centroids;
         let labels = balanced::greedy_assignment(points, &centroids);
@@ -150,6 +151,7 @@ impl Partition {
     /// so the result never costs more than `balanced_greedy` on the same seed.
     pub fn balanced_optimal(points: &Points, k: usize, seed: u64, n_init: usize) -> Result<Partition> {
         check_k(points.n(), k)?;
+        check_pairs(points.n(), k, Method::BalancedOptimal)?;
         check_n_init(n_init)?;
         let mut centroids = kmeans::kmeans(points, k, seed, n_init).centroids;
         let mut labels = balanced::optimal_assignment(points, &centroids)?;
@@ -210,6 +212,18 @@ fn check_k(n: usize, k: usize) -> Result<()> {
         0 => Err(PartitionError::ZeroK),
         k if k > n => Err(PartitionError::KTooLarge { k, n }),
         _ => Ok(()),
+    }
+}
+
+/// Most (point, group) pairs the balanced methods take: the greedy sorts all n·k of them (16
+/// bytes each, so this is 1 GiB), the exact assignment's flow network has as many arcs. The
+/// paper's case is 29 × 4; 10,000 points in 16 groups is 160,000.
+pub const MAX_BALANCED_PAIRS: usize = 1 << 26;
+
+fn check_pairs(n: usize, k: usize, method: Method) -> Result<()> {
+    match n.checked_mul(k) {
+        Some(pairs) if pairs <= MAX_BALANCED_PAIRS => Ok(()),
+        _ => Err(PartitionError::TooManyPairs { n, k, method: method.name(), max: MAX_BALANCED_PAIRS }),
     }
 }
 

@@ -336,3 +336,19 @@ proptest! {
         prop_assert!((ours - reference).abs() < 1e-6, "ours {} hungarian {}", ours, reference);
     }
 }
+
+/// n × k beyond what the balanced methods take is refused before any work (was: a 9.6 GB
+/// allocation and an abort for 30,000 rows and k = 20,000).
+#[test]
+fn balanced_methods_refuse_more_pairs_than_they_take() {
+    let pts = uniform(30_000, 2, 7);
+    for method in [Method::BalancedGreedy, Method::BalancedOptimal] {
+        let t0 = std::time::Instant::now();
+        let e = Partition::by_method(method, &pts, 20_000, 0, 1).unwrap_err();
+        assert!(matches!(e, PartitionError::TooManyPairs { n: 30_000, k: 20_000, .. }), "{e}");
+        assert!(e.to_string().contains("lower k"), "{e}");
+        assert!(t0.elapsed().as_secs() < 5, "it worked before refusing");
+    }
+    // The paper's scale and far beyond it still run.
+    assert!(Partition::balanced_greedy(&uniform(2_000, 2, 7), 16, 0, 1).is_ok());
+}
