@@ -683,7 +683,12 @@ pub fn parse_toml(text: &str) -> Result<toml::Table> {
         match at {
             Some(at) => {
                 let line = text[..at].matches('\n').count() + 1;
-                let shown = text.lines().nth(line - 1).unwrap_or("").trim();
+                let whole = text.lines().nth(line - 1).unwrap_or("").trim();
+                // A line is shown, not echoed: at most 80 characters of it.
+                let shown: String = match whole.char_indices().nth(80) {
+                    Some((cut, _)) => format!("{}…", &whole[..cut]),
+                    None => whole.to_string(),
+                };
                 anyhow::anyhow!("not valid TOML: line {line} (`{shown}`): {}", e.message())
             }
             None => anyhow::anyhow!("not valid TOML: {}", e.message()),
@@ -846,6 +851,13 @@ mod tests {
             let e = RunConfig::parse_over(RunConfig::default(), toml).unwrap_err();
             assert!(format!("{e:#}").contains(key), "{toml}: {e:#}");
         }
+    }
+
+    #[test]
+    fn a_bad_line_is_shown_cut_not_echoed_whole() {
+        let long = format!("seed = {}\n", "9".repeat(5_000_000));
+        let e = format!("{:#}", parse_toml(&long).unwrap_err());
+        assert!(e.contains("line 1") && e.len() < 1_000, "{} bytes", e.len());
     }
 
     #[test]
