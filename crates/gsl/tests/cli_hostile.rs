@@ -609,3 +609,31 @@ fn export_never_writes_through_a_link_inside_out() {
     );
     assert_eq!(std::fs::read_dir(&victim).unwrap().count(), 0, "wrote into the link's target");
 }
+
+/// While the local driver trains specialist 0, a `gsl specialist` task for it is turned away.
+#[test]
+fn a_specialist_task_beside_the_local_driver_is_turned_away() {
+    let dir = tempfile::tempdir().unwrap();
+    // Specialists long enough (seconds) that the task surely meets one training.
+    let cfg = dir.path().join("long.toml");
+    std::fs::write(&cfg, common::TINY.replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 400000"))
+        .unwrap();
+    let run = dir.path().join("run");
+    let mut driver = gsl()
+        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let metrics = run.join("phases/specialist-0/metrics.csv");
+    let t0 = std::time::Instant::now();
+    while !metrics.exists() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(metrics.exists(), "the driver never reached specialist 0");
+    let task = gsl().args(["specialist", "--run-dir", p(&run), "--index", "0"]).output().unwrap();
+    assert!(!run.join("phases/specialist-0/DONE").exists(), "specialist 0 finished first: lengthen it");
+    driver.kill().unwrap();
+    driver.wait().unwrap();
+    err(task, &["specialist-0", "is in use"]);
+}

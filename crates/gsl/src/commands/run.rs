@@ -237,11 +237,8 @@ pub fn specialist(args: &SpecialistArgs) -> Result<()> {
         anyhow::bail!("{}: not a run directory (no config.toml)", args.run_dir.display());
     }
     let run = Run::open(&args.run_dir, None, Progress::new(false))?;
-    // One task per specialist: a second one on the same phase (a requeued array task, say)
-    // fails at once instead of writing over the first.
-    let phase = run.phase_dir(crate::pipeline::Phase::Specialist(args.index));
-    std::fs::create_dir_all(&phase).with_context(|| format!("cannot create {}", phase.display()))?;
-    let _lock = DirLock::acquire(&phase, "a specialist task")?;
+    // One trainer per specialist (its phase's lock, taken inside): a second one on the same
+    // phase (a requeued array task, or this beside the local driver) fails at once.
     let r = run.specialist_task(args.index)?;
     outln!(
         "specialist-{}: mean success {:.1}% on {} variations",

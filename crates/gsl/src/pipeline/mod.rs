@@ -562,7 +562,13 @@ impl Run {
         self.specialist(index, group, &self.load_agent(Phase::Generalist)?)
     }
 
+    /// One specialist under its phase's lock, whoever trains it (the local executor's thread or
+    /// a `gsl specialist` task): a second trainer of the same specialist fails at once instead
+    /// of writing over the first.
     fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {
+        let phase = self.phase_dir(Phase::Specialist(index));
+        std::fs::create_dir_all(&phase).with_context(|| format!("cannot create {}", phase.display()))?;
+        let _lock = lock::DirLock::acquire(&phase, "a specialist")?;
         let steps = self.cfg.specialist.steps;
         self.train_and_evaluate(Phase::Specialist(index), index, group.clone(), group, steps, gen)
     }
