@@ -10,6 +10,8 @@ use rayon::prelude::*;
 use std::sync::Arc;
 
 const EPISODES: u64 = 10;
+/// An index, the candidate it took (if any within the limit), and every (candidate, successes) tried.
+type Curated = (usize, Option<u32>, Vec<(u32, u64)>);
 const FAILURES_ALLOWED: u64 = 1;
 
 fn main() {
@@ -20,7 +22,7 @@ fn main() {
     if indices.is_empty() {
         indices = (0..generator::V2_COUNT).collect();
     }
-    let results: Vec<(usize, Option<u32>, Vec<(u32, u64)>)> = indices
+    let results: Vec<Curated> = indices
         .par_iter()
         .map(|&i| {
             let mut tried = Vec::new();
