@@ -2,7 +2,7 @@
 //! registered with plotters' ab_glyph renderer) so text draws on a machine without fontconfig.
 
 use super::{curve, RunView};
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -36,8 +36,9 @@ pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
     let mut put = |title: &str, file: &str, f: &dyn Fn(&Path) -> Result<bool>| -> Result<()> {
         // Draw to a temporary name and rename: a report never shows half a picture.
         let tmp = dir.join(format!(".{file}.tmp.png"));
-        if f(&tmp)? {
-            gsl_io::persist(&tmp, &dir.join(file))?;
+        let cannot = || format!("cannot write {} (is {} writable?)", dir.join(file).display(), dir.display());
+        if f(&tmp).with_context(cannot)? {
+            gsl_io::persist(&tmp, &dir.join(file)).with_context(cannot)?;
             out.push((title.to_string(), file.to_string()));
         }
         Ok(())
