@@ -41,6 +41,30 @@ fn a_still_of_a_faucet_and_a_gif_of_the_expert() {
         .output()
         .unwrap());
     assert!(out_dir.join("episode-0.gif").exists() && out_dir.join("episode-1.gif").exists());
+    // --force replaces those GIFs, never a link put in one's place.
+    let victim = dir.path().join("victim.gif");
+    std::fs::write(&victim, b"keep").unwrap();
+    std::fs::remove_file(out_dir.join("episode-1.gif")).unwrap();
+    std::os::unix::fs::symlink(&victim, out_dir.join("episode-1.gif")).unwrap();
+    err(
+        gsl()
+            .args([
+                "render",
+                "--policy",
+                "random",
+                "--variation",
+                "faucet-0001",
+                "--out",
+                p(&out_dir),
+                "--force",
+            ])
+            .args(["--size", "32", "--every", "50", "--episodes", "2"])
+            .output()
+            .unwrap(),
+        &["episode-1.gif", "not a regular file"],
+    );
+    assert!(std::fs::symlink_metadata(out_dir.join("episode-1.gif")).unwrap().file_type().is_symlink());
+    assert_eq!(std::fs::read(&victim).unwrap(), b"keep");
 }
 
 #[test]

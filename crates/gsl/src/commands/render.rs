@@ -111,7 +111,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         };
         outln!("episode {e}: {} frames, {}", frames.len(), if success { "success" } else { "no success" })?;
         if to_dir {
-            crate::video::write(&args.out.join(format!("episode-{e}.gif")), &frames, delay_ms)?;
+            let gif = args.out.join(format!("episode-{e}.gif"));
+            // --force replaces a GIF, never a link, folder or FIFO put where one goes.
+            crate::fsio::check_output_file(&gif, args.force)?;
+            crate::video::write(&gif, &frames, delay_ms)?;
         } else {
             all.extend(frames);
         }
