@@ -203,7 +203,16 @@ pub fn read(text: &str) -> Result<Robot, UrdfError> {
                     if let Some(i) = inertial.as_mut() {
                         match *field {
                             "origin" => i.origin = attrs.pose()?,
-                            "mass" => i.mass = attrs.required_f64("value", "mass")?,
+                            "mass" => {
+                                i.mass = attrs.required_f64("value", "mass")?;
+                                // Zero is a massless frame (URDFs have them); below zero is no body.
+                                if !(i.mass.is_finite() && i.mass >= 0.0) {
+                                    return Err(attrs.err(format!(
+                                        "<mass value=\"{}\"> must be a finite number of kilograms, at least 0",
+                                        i.mass
+                                    )));
+                                }
+                            }
                             "inertia" => {
                                 for (k, key) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"].iter().enumerate()
                                 {
@@ -439,6 +448,12 @@ mod tests {
         assert!(read("<notrobot/>").is_err());
         let e = read("<robot><link name=\"a\">").unwrap_err();
         assert!(e.message.contains("unclosed <link>"), "{e}");
+        let e = read("<robot><link name=\"a\"><inertial><mass value=\"-2\"/></inertial></link></robot>")
+            .unwrap_err();
+        assert!(e.message.contains("mass") && e.message.contains("-2"), "{e}");
+        assert!(
+            read("<robot><link name=\"a\"><inertial><mass value=\"0\"/></inertial></link></robot>").is_ok()
+        );
     }
 
     #[test]
