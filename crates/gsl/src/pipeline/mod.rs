@@ -129,10 +129,8 @@ impl Run {
             let text =
                 std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
             let hash = config_hash(&text);
-            // Parsed before anything is written: someone else's config.toml gets nothing added.
-            let saved = RunConfig::parse_saved(&text)
-                .with_context(|| format!("{}: not a gsl run config", path.display()))?;
-            if marker_path.exists() {
+            let marked = marker_path.exists();
+            if marked {
                 let marker: Marker = read_json(&marker_path)?;
                 if marker.config_hash != hash {
                     bail!(
@@ -141,7 +139,11 @@ impl Run {
                         marker_path.display()
                     );
                 }
-            } else {
+            }
+            // Parsed before anything is written: someone else's config.toml gets nothing added.
+            let saved = RunConfig::parse_saved(&text)
+                .with_context(|| format!("{}: not a gsl run config", path.display()))?;
+            if !marked {
                 // A run directory made before the marker existed: adopt it.
                 write_json(&marker_path, &Marker { kind: "run".into(), config_hash: hash })?;
             }
