@@ -14,21 +14,34 @@ fn ok(out: Output) -> Output {
     out
 }
 
+/// The pipeline's partition (balanced greedy, PCA to 2) of a suite's features recovers its
+/// families better than chance: the shape histogram on suite version 1, PointNet++ (the default
+/// encoder) on version 2. Not the histogram on version 2: with every faucet scaled to 0.30 m it
+/// loses the size that told families apart there (ARI 0.09 against a chance ceiling of 0.10,
+/// measured 2026-12-21; version 1: 0.19; PointNet++ on version 2: 0.29). Both versions number
+/// their families the same way, so `env list` gives the truth for either.
 #[test]
 fn suite_features_partition_by_family_better_than_chance() {
     let dir = tempfile::tempdir().unwrap();
-    let feats = dir.path().join("feats.npy");
-    ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", feats.to_str().unwrap()]));
-    assert!(dir.path().join("feats.ids.csv").exists());
-    let (labels, truth) = family_labels(&feats, &[]); // balanced-greedy, PCA 2: the defaults
-    let ari = adjusted_rand_index(&labels, &truth);
-    // The reference is chance, not a number we measured: the same group sizes dealt at random.
-    let chance = chance_ari_ceiling(&labels, &truth);
-    assert!(ari > chance, "ARI against the true families {ari}, chance reaches {chance}");
-    // Same seed, same bytes.
-    let again = dir.path().join("again.npy");
-    ok(gsl(&["features", "--suite", "faucet", "--encoder", "shape-hist", "--out", again.to_str().unwrap()]));
-    assert_eq!(std::fs::read(&feats).unwrap(), std::fs::read(&again).unwrap());
+    for (version, encoder) in [("1", "shape-hist"), ("2", "pointnet2")] {
+        let feats = dir.path().join(format!("feats-{version}.npy"));
+        let args =
+            ["features", "--suite", "faucet", "--suite-version", version, "--encoder", encoder, "--out"];
+        ok(gsl(&[&args[..], &[feats.to_str().unwrap()]].concat()));
+        assert!(dir.path().join(format!("feats-{version}.ids.csv")).exists());
+        let (labels, truth) = family_labels(&feats, &[]); // balanced-greedy, PCA 2: the defaults
+        let ari = adjusted_rand_index(&labels, &truth);
+        // The reference is chance, not a number we measured: the same group sizes dealt at random.
+        let chance = chance_ari_ceiling(&labels, &truth);
+        assert!(
+            ari > chance,
+            "version {version}, {encoder}: ARI against the families {ari}, chance reaches {chance}"
+        );
+        // Same seed, same bytes.
+        let again = dir.path().join(format!("again-{version}.npy"));
+        ok(gsl(&[&args[..], &[again.to_str().unwrap()]].concat()));
+        assert_eq!(std::fs::read(&feats).unwrap(), std::fs::read(&again).unwrap());
+    }
 }
 
 /// `gsl partition`'s groups on these features and the true families, in the same order.
