@@ -159,6 +159,16 @@ fn one_hinge_object(objects: &std::path::Path, handle: &str, base: &str, handle_
     std::fs::write(thing.join("mobility.urdf"), urdf).unwrap();
 }
 
+/// `gsl run --config cfg --run-dir run --quiet` started in the background, its output dropped.
+fn start_run(cfg: &std::path::Path, run: &std::path::Path) -> std::process::Child {
+    gsl()
+        .args(["run", "--config", p(cfg), "--run-dir", p(run), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 /// Starts `cmd` (a `gsl run` on `run`) and kills it once its generalist has logged `updates`.
 fn kill_after_updates(cmd: &mut std::process::Command, run: &std::path::Path, updates: usize) {
     let mut child =
@@ -184,12 +194,7 @@ fn tiny(dir: &std::path::Path) -> std::path::PathBuf {
 fn one_driver_per_run_directory_and_the_lock_dies_with_it() {
     let dir = tempfile::tempdir().unwrap();
     let (cfg, run) = (tiny(dir.path()), dir.path().join("run"));
-    let mut first = gsl()
-        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut first = start_run(&cfg, &run);
     let t0 = std::time::Instant::now();
     while !run.join("phases").exists() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(50));
@@ -545,12 +550,7 @@ fn half_made_and_foreign_directories_are_handled_without_damage() {
     std::fs::create_dir(&half).unwrap();
     std::fs::write(half.join(".lock"), b"").unwrap();
     std::fs::write(half.join(".gsl-abc123.tmp"), b"[seed]").unwrap();
-    let mut start = gsl()
-        .args(["run", "--config", p(&cfg), "--run-dir", p(&half), "--quiet"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut start = start_run(&cfg, &half);
     let t0 = std::time::Instant::now();
     while !half.join("gsl-run.json").exists() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -619,12 +619,7 @@ fn a_specialist_task_beside_the_local_driver_is_turned_away() {
     std::fs::write(&cfg, common::TINY.replace("[specialist]\nsteps = 6000", "[specialist]\nsteps = 400000"))
         .unwrap();
     let run = dir.path().join("run");
-    let mut driver = gsl()
-        .args(["run", "--config", p(&cfg), "--run-dir", p(&run), "--quiet"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut driver = start_run(&cfg, &run);
     let metrics = run.join("phases/specialist-0/metrics.csv");
     let t0 = std::time::Instant::now();
     while !metrics.exists() && t0.elapsed().as_secs() < 120 {
