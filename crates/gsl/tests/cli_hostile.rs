@@ -460,23 +460,21 @@ fn fifos_endless_files_and_escaping_object_ids_are_refused() {
         &["zero.toml", "not a regular file"],
     );
     // info.json as a FIFO beside a loadable object: listed, not hung.
+    let loadable = |folder: &std::path::Path| {
+        one_hinge_object(
+            folder,
+            "handle",
+            r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
+            r#"<visual><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></visual><collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></collision>"#,
+        )
+    };
     let objs = dir.path().join("objs");
-    one_hinge_object(
-        &objs,
-        "handle",
-        r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
-        r#"<visual><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></visual><collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></collision>"#,
-    );
+    loadable(&objs);
     mkfifo(&objs.join("thing/info.json"));
     common::ok(gsl().args(["env", "--objects", p(&objs), "list"]).output().unwrap());
     // Metadata whose ids leave the objects folder.
     let outside = dir.path().join("outside");
-    one_hinge_object(
-        &outside,
-        "handle",
-        r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
-        r#"<visual><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></visual><collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.02 0.02"/></geometry></collision>"#,
-    );
+    loadable(&outside);
     for id in ["../outside/thing".to_string(), outside.join("thing").display().to_string()] {
         let meta = dir.path().join("meta.json");
         std::fs::write(&meta, serde_json::json!({ id.clone(): {"scale": 1.0} }).to_string()).unwrap();
