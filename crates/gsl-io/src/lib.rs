@@ -28,10 +28,19 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
+/// The names of [`write_atomic`]'s temporaries: `.gsl-<random>.tmp`.
+const TMP_PREFIX: &str = ".gsl-";
+const TMP_SUFFIX: &str = ".tmp";
+
+/// Whether `name` is one of [`write_atomic`]'s temporaries (a kill mid-write leaves one behind).
+pub fn is_temporary(name: &std::ffi::OsStr) -> bool {
+    name.to_str().is_some_and(|n| n.starts_with(TMP_PREFIX) && n.ends_with(TMP_SUFFIX))
+}
+
 /// Writes `bytes` to `path` atomically and durably.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = parent(path);
-    let mut tmp = tempfile::Builder::new().prefix(".gsl-").suffix(".tmp").tempfile_in(dir)?;
+    let mut tmp = tempfile::Builder::new().prefix(TMP_PREFIX).suffix(TMP_SUFFIX).tempfile_in(dir)?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

@@ -54,10 +54,6 @@ pub fn load(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     }
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FeatureFileError + '_ {
-    move |error| FeatureFileError::Io { path: path.to_owned(), error }
-}
-
 /// The sidecar id file of a `.npy` feature file: `feats.npy` → `feats.ids.csv`.
 pub fn ids_sidecar(npy: &Path) -> PathBuf {
     npy.with_extension("ids.csv")
@@ -103,16 +99,12 @@ fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     Ok(FeatureTable { ids, points })
 }
 
-fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>, FeatureFileError> {
-    // Checked as a regular file first: a FIFO would block the reader forever.
-    let meta = std::fs::metadata(path).map_err(io_err(path))?;
-    if !meta.is_file() || meta.len() > MAX_FEATURE_FILE_BYTES {
-        return Err(FeatureFileError::Io {
-            path: path.to_owned(),
-            error: std::io::Error::other(gsl_io::ReadError::NotRegular.to_string()),
-        });
-    }
-    let file = std::fs::File::open(path).map_err(io_err(path))?;
+fn csv_reader(path: &Path) -> Result<csv::Reader<std::io::Cursor<Vec<u8>>>, FeatureFileError> {
+    let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES).map_err(|e| FeatureFileError::Io {
+        path: path.to_owned(),
+        error: std::io::Error::other(e.to_string()),
+    })?;
+    let file = std::io::Cursor::new(bytes);
     Ok(csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(file))
 }
 

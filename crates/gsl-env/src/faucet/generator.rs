@@ -140,12 +140,6 @@ impl From<SuiteVersion> for u32 {
     }
 }
 
-impl std::fmt::Display for SuiteVersion {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.number())
-    }
-}
-
 /// Version 2's largest side of a faucet's bounding box: ManiSkill2's (`bbox × scale` in its
 /// `info_faucet_train.json` is 0.300 m for 59 of its 60 faucets).
 pub const V2_SIZE: f32 = 0.30;

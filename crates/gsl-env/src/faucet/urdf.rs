@@ -165,7 +165,8 @@ pub fn export_files(obj: &ArticulatedObject) -> Vec<(String, String)> {
 
 /// Writes the object's folder (`dir/<name>/...`), every file atomically (temporary + rename).
 pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
-    let root = dir.join(file_stem_for(&obj.name));
+    let stem = file_stem_for(&obj.name);
+    let root = dir.join(&stem);
     for (rel, text) in export_files(obj) {
         // Every path stays inside the object's folder (loaded mesh paths were checked on load;
         // this holds for objects built in memory too).
@@ -178,7 +179,7 @@ pub fn export(obj: &ArticulatedObject, dir: &Path) -> std::io::Result<PathBuf> {
         }
         // Folders made under `dir` one by one, none of them a link: a link planted in the output
         // folder is an error, not a way to write elsewhere.
-        let rel_dir = Path::new(file_stem_for(&obj.name).as_str()).join(p.parent().unwrap_or(Path::new("")));
+        let rel_dir = Path::new(&stem).join(p.parent().unwrap_or(Path::new("")));
         let parent = gsl_io::real_dir_under(dir, &rel_dir)?;
         let path = parent.join(p.file_name().expect("files have names"));
         gsl_io::write_atomic(&path, text.as_bytes())?;

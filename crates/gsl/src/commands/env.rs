@@ -42,7 +42,7 @@ fn parse_suite_version(s: &str) -> Result<SuiteVersion, String> {
 impl SuiteArgs {
     /// The suite these flags name, for `agent` (whose default version applies when none is given).
     pub fn load(&self, agent: AgentKind) -> Result<FaucetSuite> {
-        self.load_or(self.suite_version.unwrap_or(agent.default_suite()))
+        self.load_or(agent.default_suite())
     }
 
     /// The suite these flags name; `version` unless `--suite-version` is given.

@@ -127,7 +127,8 @@ fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> R
     match open(dir) {
         Ok(value) => Ok((lock, value)),
         Err(e) => {
-            if made_lock || made_dir {
+            // (A directory this call made holds a lock file it made too.)
+            if made_lock {
                 let _ = std::fs::remove_file(&lock_path);
             }
             if made_dir {

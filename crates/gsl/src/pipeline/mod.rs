@@ -65,23 +65,18 @@ pub(crate) fn only_lock_inside(dir: &Path) -> Result<bool> {
     let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
     for e in entries {
         let name = e?.file_name();
-        if name != lock::LOCK_FILE && !is_own_temporary(&name) {
+        if name != lock::LOCK_FILE && !gsl_io::is_temporary(&name) {
             return Ok(false);
         }
     }
     Ok(true)
 }
 
-/// A temporary file of `gsl_io::write_atomic` (`.gsl-*.tmp`), left behind by a kill mid-write.
-fn is_own_temporary(name: &std::ffi::OsStr) -> bool {
-    name.to_str().is_some_and(|n| n.starts_with(".gsl-") && n.ends_with(".tmp"))
-}
-
 /// Removes the `.gsl-*.tmp` files a kill left directly in `dir` (call under its lock).
 pub(crate) fn remove_own_temporaries(dir: &Path) {
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {
-            if is_own_temporary(&e.file_name()) && e.file_type().is_ok_and(|t| t.is_file()) {
+            if gsl_io::is_temporary(&e.file_name()) && e.file_type().is_ok_and(|t| t.is_file()) {
                 let _ = std::fs::remove_file(e.path());
             }
         }
@@ -161,9 +156,7 @@ impl Run {
             let cfg = requested.unwrap_or_else(|| RunConfig::preset(config::Preset::Quick));
             cfg.validate()?;
             // A start killed while it wrote config.toml left its temporary: ours, under our lock.
-            if dir.exists() {
-                remove_own_temporaries(dir);
-            }
+            remove_own_temporaries(dir);
             // The suite before anything is written: a folder too small for k fails here.
             let suite = cfg.suite.load()?;
             cfg.check_suite(&suite)?;
