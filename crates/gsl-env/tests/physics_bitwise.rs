@@ -1,0 +1,46 @@
+//! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix built on each
+//! link's leading block of dofs) simulates the Panda task bit for bit as upstream does.
+//!
+//! The spec is upstream's output: `UPSTREAM_BITS` was recorded by this test with the
+//! `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain rapier3d 0.36.1 from
+//! crates.io), on x86-64 Linux. A different target or libm may change the bits of both builds
+//! alike; re-record it the same way then, never from the patched build.
+
+use gsl_env::faucet::expert::{Expert, STYLES};
+use gsl_env::faucet::task::AgentKind;
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::Env;
+use std::sync::Arc;
+
+/// FNV-1a over the bits of every observation and reward of scripted episodes on four faucets:
+/// contact-rich (the fingers close on the handle and turn it), so any change to the arm's
+/// dynamics shows within a few steps.
+fn trajectory_bits() -> u64 {
+    let suite = Arc::new(FaucetSuite::builtin(4, 0).unwrap());
+    let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Panda));
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |x: f32| {
+        for b in x.to_bits().to_le_bytes() {
+            hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for v in 0..4 {
+        let mut expert = Expert::with_style(STYLES[0]);
+        let obs = env.reset(7, v).unwrap();
+        obs.iter().for_each(|&x| eat(x));
+        for _ in 0..60 {
+            let step = env.step(&expert.act(&env)).unwrap();
+            step.obs.iter().for_each(|&x| eat(x));
+            eat(step.reward);
+        }
+    }
+    hash
+}
+
+const UPSTREAM_BITS: u64 = 0x8307_f98b_5ecf_c399;
+
+#[test]
+fn panda_trajectories_are_bitwise_upstream_rapiers() {
+    let bits = trajectory_bits();
+    assert_eq!(bits, UPSTREAM_BITS, "trajectory bits {bits:#018x} differ from upstream rapier3d 0.36.1's");
+}
