@@ -367,15 +367,15 @@ fn features<'py>(
     seed: u64,
     suite_version: Option<u32>,
 ) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>)> {
-    let encoder: gsl::features::Encoder = encoder.parse().map_err(value_error)?;
+    let encoder: gsl_features::Encoder = encoder.parse().map_err(value_error)?;
     // As `gsl features`: a suite (built-in, or a folder read through its metadata) is sampled
     // from its simulated objects; a plain folder may also hold meshes and point clouds.
     let items = match (objects, objects_meta) {
         (Some(dir), None) => {
-            gsl::features::objects_in(std::path::Path::new(dir)).map_err(|e| value_error(format!("{e:#}")))?
+            gsl_features::objects_in(std::path::Path::new(dir)).map_err(|e| value_error(format!("{e:#}")))?
         }
         // The Panda's suite, as `gsl features --suite faucet`.
-        _ => gsl::features::suite_objects(&*load_suite(
+        _ => gsl_features::suite_objects(&*load_suite(
             suite_size,
             suite_seed,
             objects,
@@ -386,7 +386,7 @@ fn features<'py>(
     };
     let weights = weights.map(std::path::PathBuf::from);
     let feats = py
-        .detach(|| gsl::features::compute(&items, encoder, weights.as_deref(), points, seed))
+        .detach(|| gsl_features::compute(&items, encoder, weights.as_deref(), points, seed))
         .map_err(|e| value_error(format!("{e:#}")))?;
     let (n, d) = (feats.len(), feats.first().map_or(0, Vec::len));
     let flat: Vec<f64> = feats.iter().flatten().map(|&v| f64::from(v)).collect();

@@ -9,7 +9,8 @@
 pub mod stdout;
 pub mod commands;
 pub mod feature_file;
-pub mod features;
+/// Feature extraction lives in its own crate (the Python package needs it without the CLI).
+pub use gsl_features as features;
 pub mod font;
 pub mod fsio;
 pub mod fuzz_targets;

@@ -1,16 +1,40 @@
-//! Feature extraction: one vector per object from its point cloud (sample the surface,
+//! gsl-features: one vector per object from its point cloud (sample the surface,
 //! normalise, farthest-point sample, encode), as `gsl features`, the pipeline's partition phase,
 //! the report's plots, `gsl bench` and the Python package all compute it.
 
-use anyhow::{bail, Context, Result};
 use gsl_pointcloud::descriptor::shape_histogram;
-use gsl_pointcloud::{load_points, sample_surface, Mesh, Point};
+use gsl_pointcloud::pointnet2::WeightsError;
+use gsl_pointcloud::{load_points, sample_surface, GeometryError, Mesh, Point};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Why features could not be computed; each message names the object, folder or value.
+#[derive(Debug, thiserror::Error)]
+pub enum FeatureError {
+    #[error("cannot read {}: {error}", path.display())]
+    ReadDir { path: PathBuf, error: std::io::Error },
+    #[error("{}: no objects (URDF folders, .obj/.ply/.stl meshes or .npy/.xyz/.ply clouds)", .0.display())]
+    NoObjects(PathBuf),
+    #[error(transparent)]
+    Object(#[from] gsl_env::faucet::urdf::LoadError),
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
+    #[error("--points {0}: between 16 and 1,000,000 points are sampled per object")]
+    Points(usize),
+    #[error("{name}: {error}")]
+    InObject { name: String, error: GeometryError },
+    #[error("{name}: {n} points, at least 3 are needed")]
+    TooFewPoints { name: String, n: usize },
+}
+
+pub type Result<T, E = FeatureError> = std::result::Result<T, E>;
+
 /// How an object's point cloud becomes a feature vector (`--encoder`, `[partition] encoder`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Encoder {
     /// PointNet++ SSG: our weights pre-trained on the procedural corpus (`gsl pretrain-encoder`),
@@ -62,7 +86,7 @@ pub fn suite_objects(suite: &gsl_env::faucet::FaucetSuite) -> Vec<(String, Geome
 /// Objects of a folder: URDF object folders, mesh files and point-cloud files, by name.
 pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot read {}", dir.display()))?
+        .map_err(|error| FeatureError::ReadDir { path: dir.to_path_buf(), error })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .collect();
     entries.sort();
@@ -91,7 +115,7 @@ pub fn objects_in(dir: &Path) -> Result<Vec<(String, Geometry)>> {
         }
     }
     if out.is_empty() {
-        bail!("{}: no objects (URDF folders, .obj/.ply/.stl meshes or .npy/.xyz/.ply clouds)", dir.display());
+        return Err(FeatureError::NoObjects(dir.to_path_buf()));
     }
     Ok(out)
 }
@@ -110,7 +134,7 @@ pub fn compute(
         (Encoder::ShapeHist, _) => None,
     };
     if !(16..=1_000_000).contains(&points) {
-        bail!("--points {points}: between 16 and 1,000,000 points are sampled per object");
+        return Err(FeatureError::Points(points));
     }
     objects
         .par_iter()
@@ -118,11 +142,12 @@ pub fn compute(
         .map(|(i, (name, g))| {
             let s = gsl_seed::derive(seed, "object-sample", i as u64);
             let cloud = match g {
-                Geometry::Surface(m) => sample_surface(m, points, s).with_context(|| name.clone())?,
+                Geometry::Surface(m) => sample_surface(m, points, s)
+                    .map_err(|error| FeatureError::InObject { name: name.clone(), error })?,
                 Geometry::Cloud(c) => c.clone(),
             };
             if cloud.len() < 3 {
-                bail!("{name}: {} points, at least 3 are needed", cloud.len());
+                return Err(FeatureError::TooFewPoints { name: name.clone(), n: cloud.len() });
             }
             match &net {
                 None => Ok(shape_histogram(&cloud, s)),
@@ -133,7 +158,7 @@ pub fn compute(
                         .iter()
                         .map(|&i| cloud[i])
                         .collect();
-                    Ok(net.encode(&input).with_context(|| name.clone())?)
+                    net.encode(&input).map_err(|error| FeatureError::InObject { name: name.clone(), error })
                 }
             }
         })
