@@ -34,8 +34,13 @@ fn default_task_is_maniskills_panda_with_a_40_float_observation() {
         (cfg.agent, cfg.obs, cfg.controller),
         (AgentKind::Panda, ObsMode::Maniskill, Controller::PdEeDeltaPose)
     );
-    assert_eq!((cfg.substeps, cfg.control_hz, cfg.max_steps), (25, 20.0, 200));
+    // ManiSkill2's episode: 200 control steps, then truncated, never terminated on its own.
     let mut e = env(cfg.clone());
+    e.reset(3, 0).unwrap();
+    for t in 1..=200 {
+        let s = e.step(&[0.0; 7]).unwrap();
+        assert_eq!((s.truncated, s.terminated), (t == 200, false), "step {t}");
+    }
     assert_eq!((e.obs_dim(), e.action_dim()), (40, 7));
     let obs = e.reset(3, 0).unwrap();
     assert_eq!(obs.len(), 40);

@@ -158,11 +158,11 @@ fn ppo_gradient_matches_finite_differences_of_the_loss() {
 }
 
 #[test]
-fn dapg_gradient_at_the_default_weight_matches_finite_differences() {
-    // λ0 = 0.1 is DapgConfig's default: the weight of the demo term at the first update.
-    let w = gsl_rl::dapg::DapgConfig::default().lambda0;
-    assert_eq!(w, 0.1);
-    for seed in [4, 5] {
+fn dapg_gradient_matches_finite_differences_at_the_default_and_a_large_demo_weight() {
+    // DapgConfig's default λ0 (the demo term's weight at the first update), and a weight ten
+    // times the paper's where the demo term dominates the loss.
+    let default = gsl_rl::dapg::DapgConfig::default().lambda0;
+    for (seed, w) in [(4, default), (5, default), (6, 1.0)] {
         check(seed, Some(w));
     }
 }

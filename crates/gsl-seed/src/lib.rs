@@ -112,7 +112,19 @@ mod tests {
     fn named_streams_differ_by_name_and_root() {
         assert_ne!(stream(0, "specialist-0"), stream(0, "specialist-1"));
         assert_ne!(stream(0, "generalist"), stream(1, "generalist"));
-        assert_eq!(stream(7, "eval"), stream(7, "eval"));
+    }
+
+    #[test]
+    fn derive_is_fnv1a_then_splitmix64_as_published() {
+        // FNV-1a 64 of "a" (the published test vector) and SplitMix64 seeded with 0, whose first
+        // two outputs are e220a8397b1dcdaf and 6e789e6aa1b965f4 (Vigna's splitmix64.c): index i
+        // of a parent that cancels the name's fingerprint is SplitMix64(0)'s i-th output.
+        assert_eq!(fingerprint(b"a"), 0xaf63_dc4c_8601_ec8c);
+        let cancel = fingerprint(b"eval");
+        assert_eq!(derive(cancel, "eval", 1), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(derive(cancel, "eval", 2), 0x6e78_9e6a_a1b9_65f4);
+        // A named stream is index 0 of its name.
+        assert_eq!(stream(7, "eval"), derive(7, "eval", 0));
     }
 
     #[test]

@@ -254,8 +254,9 @@ mod tests {
     fn crc32c_and_its_mask_match_the_published_values() {
         // CRC-32C check value (RFC 3720, iSCSI): "123456789" → 0xE3069283.
         assert_eq!(crc32c::crc32c(b"123456789"), 0xE306_9283);
-        // TensorFlow's mask: rotate right by 15, add 0xa282ead8.
-        assert_eq!(masked_crc(b""), 0u32.rotate_right(15).wrapping_add(0xa282_ead8));
+        // TensorFlow's mask (`crc32c.h`: `((crc >> 15) | (crc << 17)) + 0xa282ead8`) of that
+        // check value, worked out by hand: 0x2507c60d + 0xa282ead8.
+        assert_eq!(masked_crc(b"123456789"), 0xc78a_b0e5);
     }
 
     #[test]
