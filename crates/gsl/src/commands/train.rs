@@ -4,6 +4,7 @@
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
 use crate::pipeline::config::{layered, legacy_task_agent, merge_toml, parse_toml, read_toml};
+use crate::pipeline::layout::CONFIG_FILE;
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::SuiteVersion;
@@ -123,7 +124,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     let mut cfg = TrainConfig::load(args.config.as_deref(), args.env, &args.task)?;
     let total = args.steps.unwrap_or(if args.env == EnvName::Pendulum { 200_000 } else { 3_000_000 });
     let dir = &args.out;
-    let config_path = dir.join("config.toml");
+    let config_path = dir.join(CONFIG_FILE);
     if args.resume {
         let saved = std::fs::read_to_string(&config_path)
             .with_context(|| format!("--resume: no run in {}", dir.display()))?;
@@ -265,7 +266,7 @@ pub fn load_faucet_policy(
     if sidecar.task.get("env").and_then(|e| e.as_str()) == Some("pendulum") {
         bail!("{}: a Pendulum policy, not a faucet policy", checkpoint.display());
     }
-    let config_path = checkpoint.join("config.toml");
+    let config_path = checkpoint.join(CONFIG_FILE);
     let run_config = checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
     let cfg = match (std::fs::read_to_string(&config_path), std::fs::read_to_string(&run_config)) {
         (Ok(t), _) => {
@@ -296,7 +297,7 @@ pub fn load_faucet_policy(
 /// what `gsl train` recorded (a record without one was made on version 1).
 pub fn checkpoint_suite_version(checkpoint: &Path) -> Result<SuiteVersion> {
     let run_config = checkpoint.join("../..").join(crate::pipeline::CONFIG_FILE);
-    if !checkpoint.join("config.toml").exists() {
+    if !checkpoint.join(CONFIG_FILE).exists() {
         if let Ok(t) = std::fs::read_to_string(&run_config) {
             let run = crate::pipeline::config::RunConfig::parse_saved(&t)
                 .with_context(|| format!("{}: unreadable", run_config.display()))?;

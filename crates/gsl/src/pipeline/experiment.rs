@@ -23,9 +23,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Results folder of an experiment directory (what `--tables-from` reads).
-pub const RESULTS_DIR: &str = "results";
+pub use super::layout::RESULTS_DIR;
+use super::layout::{
+    experiment_arms_dir, experiment_record as record_path, experiment_shared_dir, is_experiment_record,
+    GENERALIST_RECORDS as GENERALIST_DIR, WALL_SECONDS_FILE,
+};
 /// The generalists' records inside it.
-const GENERALIST_DIR: &str = "generalist";
 /// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
 pub const CONTROL_SUFFIX: &str = ".ppo-finetune";
 
@@ -221,7 +224,7 @@ fn copy_phase(from: &Path, to: &Path) -> Result<()> {
 
 /// Runs `f`, adding its wall time to the total kept in `dir/wall-seconds`; returns the total.
 fn timed<T>(dir: &Path, f: impl FnOnce() -> Result<T>) -> Result<(T, f64)> {
-    let file = dir.join("wall-seconds");
+    let file = dir.join(WALL_SECONDS_FILE);
     let before: f64 = std::fs::read_to_string(&file).ok().and_then(|s| s.trim().parse().ok()).unwrap_or(0.0);
     let t0 = std::time::Instant::now();
     let out = f();
@@ -229,14 +232,6 @@ fn timed<T>(dir: &Path, f: impl FnOnce() -> Result<T>) -> Result<(T, f64)> {
     std::fs::create_dir_all(dir)?;
     write_atomic(&file, format!("{total:.1}\n").as_bytes())?;
     Ok((out?, total))
-}
-
-fn seed_dir(dir: &Path, s: u64) -> PathBuf {
-    dir.join("seeds").join(format!("seed-{s}"))
-}
-
-fn record_path(results: &Path, arm: &str, s: u64) -> PathBuf {
-    results.join(arm).join(format!("seed-{s}.json"))
 }
 
 /// The config of one arm: the seed's config with the arm's grouping.
@@ -339,14 +334,14 @@ pub fn run_experiment(
     jobs: Option<usize>,
     executor: Option<ExecutorKind>,
 ) -> Result<(ExperimentResults, String)> {
-    if dir.join("shared").join(super::CONFIG_FILE).exists() {
+    if dir.join(super::layout::LEGACY_EXPERIMENT_SHARED).join(super::CONFIG_FILE).exists() {
         bail!(
             "{}: an experiment made by an older gsl (one generalist shared by every seed); the protocol now trains one generalist per seed — start a new --run-dir",
             dir.display()
         );
     }
     let requested = match generalist_from {
-        Some(from) => Some(adopt_generalist(from, &seed_dir(dir, 0).join("shared"), requested)?),
+        Some(from) => Some(adopt_generalist(from, &experiment_shared_dir(dir, 0), requested)?),
         None => requested,
     };
     let overrides = |run: &mut Run| {
@@ -358,7 +353,7 @@ pub fn run_experiment(
         }
     };
     let requested_arms = requested.as_ref().map(|r| r.experiment.clone());
-    let mut first = Run::open(&seed_dir(dir, 0).join("shared"), requested, progress.clone())?;
+    let mut first = Run::open(&experiment_shared_dir(dir, 0), requested, progress.clone())?;
     overrides(&mut first);
     let mut base = first.cfg.clone();
     let results = dir.join(RESULTS_DIR);
@@ -420,7 +415,7 @@ pub fn run_experiment(
         if shared_runs[s as usize].is_none() {
             let mut cfg = base.clone();
             cfg.seed = base.seed + s;
-            let mut run = Run::open(&seed_dir(dir, s).join("shared"), Some(cfg), progress.clone())?;
+            let mut run = Run::open(&experiment_shared_dir(dir, s), Some(cfg), progress.clone())?;
             overrides(&mut run);
             shared_runs[s as usize] = Some(run);
         }
@@ -490,7 +485,7 @@ fn run_arm(
     let name = arm_name(arm, control);
     let path = record_path(results, &name, s);
     progress.say(&format!("experiment: {name}, seed {s}"));
-    let arms_dir = seed_dir(dir, s).join("arms");
+    let arms_dir = experiment_arms_dir(dir, s);
     let arm_dir = arms_dir.join(&name);
     let cfg = arm_config(&shared.cfg, arm, control, finetune);
     // The arm's run directory first (its config and marker), then the phases it starts from:
@@ -637,7 +632,7 @@ pub fn read_results(results: &Path) -> Result<(RunConfig, Vec<GeneralistRecord>,
             .map(|e| e.path())
             .filter(|p| {
                 let n = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-                n.starts_with("seed-") && n.ends_with(".json")
+                is_experiment_record(&n)
             })
             .collect();
         files.sort();

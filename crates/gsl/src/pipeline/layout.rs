@@ -11,6 +11,19 @@
 //!   partition/: partition.json, features.npy
 //!   specialist-K/, continued/: result.json
 //!   demos/: demos.safetensors, demos.json
+//! DIR/.lock                  held while a process works here (LOCK_FILE)
+//! ```
+//!
+//! A training folder (a phase above, or `gsl train --out DIR`): the checkpoint (`gsl_rl`'s
+//! format), `config.toml`, `metrics.csv` (METRICS_FILE) and `tb/` (TB_DIR).
+//!
+//! An experiment directory (`gsl experiment --dir DIR`):
+//!
+//! ```text
+//! DIR/seeds/seed-S/shared/   seed S's run directory: generalist, Table 1, partitions
+//! DIR/seeds/seed-S/arms/     each arm's specialists and fine-tune, as run directories
+//! DIR/results/<arm>/seed-S.json   one arm's record for seed S (generalist/: the shared run's)
+//! DIR/<any>/wall-seconds     wall time spent in that folder, summed over resumes
 //! ```
 
 use std::fmt;
@@ -29,6 +42,49 @@ pub const PARTITION_FILE: &str = "partition.json";
 pub const RESULT_FILE: &str = "result.json";
 pub const DEMOS_FILE: &str = "demos.safetensors";
 pub const DEMOS_JSON: &str = "demos.json";
+/// Held while a process works in the directory.
+pub const LOCK_FILE: &str = ".lock";
+/// The partition phase's features (with its ids sidecar, `gsl_features`' file rule).
+pub const FEATURES_NPY: &str = "features.npy";
+/// One row per PPO update, in every training folder.
+pub const METRICS_FILE: &str = "metrics.csv";
+/// TensorBoard event files, in every training folder.
+pub const TB_DIR: &str = "tb";
+
+/// An experiment's records, one folder per arm.
+pub const RESULTS_DIR: &str = "results";
+/// The records folder of the shared generalist (beside the arms' folders).
+pub const GENERALIST_RECORDS: &str = "generalist";
+/// Wall time spent in a folder, summed over resumes.
+pub const WALL_SECONDS_FILE: &str = "wall-seconds";
+
+/// Older experiments kept one generalist for every seed in `DIR/shared/` (refused now).
+pub const LEGACY_EXPERIMENT_SHARED: &str = "shared";
+
+/// Seed `s`'s folder of an experiment directory.
+pub fn experiment_seed_dir(dir: &Path, s: u64) -> PathBuf {
+    dir.join("seeds").join(format!("seed-{s}"))
+}
+
+/// Seed `s`'s shared run directory (generalist, Table 1, partitions).
+pub fn experiment_shared_dir(dir: &Path, s: u64) -> PathBuf {
+    experiment_seed_dir(dir, s).join("shared")
+}
+
+/// The folder of seed `s`'s arms.
+pub fn experiment_arms_dir(dir: &Path, s: u64) -> PathBuf {
+    experiment_seed_dir(dir, s).join("arms")
+}
+
+/// Where an arm's record for seed `s` lives under `results`.
+pub fn experiment_record(results: &Path, arm: &str, s: u64) -> PathBuf {
+    results.join(arm).join(format!("seed-{s}.json"))
+}
+
+/// Whether a file name under `results/<arm>/` is a seed's record.
+pub fn is_experiment_record(name: &str) -> bool {
+    name.starts_with("seed-") && name.ends_with(".json")
+}
 
 /// One phase of a run. Its name is its folder under `phases/` and the name of its seed stream.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -402,7 +402,7 @@ impl Run {
         let (n, d) = (feats.len(), feats[0].len());
         let flat: Vec<f64> = feats.concat();
         std::fs::create_dir_all(&dir)?;
-        let npy = dir.join("features.npy");
+        let npy = dir.join(layout::FEATURES_NPY);
         write_atomic(&npy, &npy_bytes(n, d, &flat)?)?;
         write_atomic(&ids_sidecar(&npy), &ids_csv_bytes(&ids))?;
         let points = Points::new(n, d, flat).context("features")?;
