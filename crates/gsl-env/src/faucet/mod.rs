@@ -52,7 +52,9 @@ pub fn bounds(obj: &ArticulatedObject) -> (Vector, Vector) {
     (lo, hi)
 }
 
+pub mod config;
 pub mod sim;
+pub mod suite;
 pub mod task;
 pub use error::{PlanError, SuiteError, TaskError};
 pub use task::{FaucetSuite, TaskConfig, TurnFaucet, Variation};
