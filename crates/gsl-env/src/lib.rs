@@ -6,6 +6,7 @@
 //! * [`pendulum`]: Gymnasium's Pendulum-v1, for checking PPO against peers.
 
 pub mod faucet;
+pub mod geometry;
 pub mod panda;
 pub mod pendulum;
 pub mod render;

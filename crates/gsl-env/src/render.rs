@@ -7,7 +7,7 @@
 //! pixels against hand-computed points. The caller encodes frames (PNG, GIF).
 
 use crate::faucet::task::TurnFaucet;
-use crate::faucet::TriMesh;
+use crate::geometry::TriMesh;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// A perspective camera: `eye` looking at `target`, z up, vertical field of view in radians.

@@ -7,7 +7,7 @@
 
 use super::error::PlanError;
 use super::spec::{ArticulatedObject, Geometry, JointKind};
-use super::TriMesh;
+use crate::geometry::TriMesh;
 use rapier3d::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -138,12 +138,7 @@ pub struct Joint {
     pub friction: f32,
 }
 
-/// A triangle mesh in a link's frame.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TriMesh {
-    pub vertices: Vec<[f32; 3]>,
-    pub triangles: Vec<[u32; 3]>,
-}
+pub use crate::geometry::TriMesh;
 
 /// One articulated object: a tree of links joined by fixed and revolute joints, some of whose
 /// revolute joints are switches (the handles a task may ask to turn).

@@ -382,7 +382,7 @@ fn parse_with(
                             error,
                         },
                     })?;
-                    let bad_mesh = |e: super::mesh::ObjError| LoadError::BadMesh {
+                    let bad_mesh = |e: crate::geometry::ObjError| LoadError::BadMesh {
                         path: p(),
                         link: l.name.clone(),
                         mesh: file.clone(),

@@ -50,7 +50,7 @@ pub struct LinkModel {
     pub collision: Vec<(Isometry3<f64>, CollisionShape)>,
     /// The same shapes as triangle meshes in the link's frame (the STL itself, not its hull),
     /// for drawing.
-    pub meshes: Vec<(Isometry3<f64>, crate::faucet::TriMesh)>,
+    pub meshes: Vec<(Isometry3<f64>, crate::geometry::TriMesh)>,
 }
 
 /// A moving joint of the chain: child frame = parent frame · origin · motion(axis, q).
@@ -92,10 +92,10 @@ fn pose(p: &crate::urdf_xml::Pose) -> Isometry3<f64> {
 }
 
 /// A vendored STL as a triangle mesh.
-fn stl_mesh(bytes: &[u8]) -> crate::faucet::TriMesh {
+fn stl_mesh(bytes: &[u8]) -> crate::geometry::TriMesh {
     let mut cursor = std::io::Cursor::new(bytes);
     let mesh = stl_io::read_stl(&mut cursor).expect("vendored STL parses");
-    crate::faucet::TriMesh {
+    crate::geometry::TriMesh {
         vertices: mesh.vertices.iter().map(|v| v.0).collect(),
         triangles: mesh.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect(),
     }
@@ -128,7 +128,7 @@ impl PandaModel {
                 let (shape, mesh) = match &c.geometry {
                     Geometry::Box { size } => (
                         CollisionShape::Cuboid(size.map(|s| (s / 2.0) as f32)),
-                        crate::faucet::TriMesh::cuboid(size.map(|s| s as f32)),
+                        crate::geometry::TriMesh::cuboid(size.map(|s| s as f32)),
                     ),
                     Geometry::Mesh { filename, .. } => {
                         let file = filename.rsplit('/').next().unwrap_or(filename);
