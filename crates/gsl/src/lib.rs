@@ -14,6 +14,7 @@ pub use gsl_features as features;
 pub mod font;
 pub mod fsio;
 pub mod fuzz_targets;
+pub mod percent;
 pub mod pipeline;
 pub mod report;
 pub mod tensorboard;

@@ -2,6 +2,7 @@
 //! have written is reported, the rest is listed as pending.
 
 use crate::fsio::write_atomic;
+use crate::percent::percent as pct;
 use crate::pipeline::config::RunConfig;
 use crate::pipeline::{
     layout, phases, DemoRecord, EvalTable, PartitionRecord, Phase, SpecialistRecord, SuccessStats,
@@ -82,10 +83,6 @@ impl RunView {
             cfg,
         })
     }
-}
-
-fn pct(x: f64) -> String {
-    format!("{:.1}%", 100.0 * x)
 }
 
 fn stats_row(name: &str, s: &SuccessStats) -> String {

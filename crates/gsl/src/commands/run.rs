@@ -143,7 +143,7 @@ fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> R
 }
 
 fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {
-    let pct = |x: f64| format!("{:.1}%", 100.0 * x);
+    let pct = crate::percent::percent;
     outln!(
         "generalist: mean {} median {} over {} variations",
         pct(s.generalist.mean),

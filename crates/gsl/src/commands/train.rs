@@ -329,7 +329,7 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
             "stochastic"
         )?;
         let pct = |m: Option<crate::training::ModeEval>| {
-            m.map_or("-".into(), |m| format!("{:.1}%", 100.0 * m.success_rate))
+            m.map_or("-".into(), |m| crate::percent::percent(m.success_rate))
         };
         for r in &table {
             outln!(

@@ -1,6 +1,7 @@
 //! The experiment's tables as markdown.
 
 use super::*;
+use crate::percent::points as pct;
 use crate::pipeline::config::{RunConfig, Selection};
 use crate::pipeline::stats::Interval;
 use crate::pipeline::SuccessStats;
@@ -9,10 +10,6 @@ use std::fmt::Write as _;
 /// One markdown table row, newline included.
 fn md_row<const N: usize>(cells: [String; N]) -> String {
     format!("| {} |\n", cells.join(" | "))
-}
-
-fn pct(x: f64) -> String {
-    format!("{:.1}", 100.0 * x)
 }
 
 /// "41.2 [35.0, 47.9]" in %.
