@@ -327,3 +327,14 @@ fn obj_errors_are_typed_with_the_line() {
     assert_eq!(TriMesh::obj_parts("v 0 0 0\n# no faces\n").unwrap_err(), ObjError::NoFaces);
     assert_eq!(TriMesh::from_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap().triangles.len(), 1);
 }
+
+#[test]
+fn an_unknown_suite_version_is_an_error_naming_it() {
+    use gsl_env::faucet::SuiteVersion;
+    assert_eq!(SuiteVersion::try_from(2).unwrap(), SuiteVersion::V2);
+    let e = SuiteVersion::try_from(3).unwrap_err();
+    assert_eq!(e.to_string(), "suite version 3 does not exist (valid: 1, 2)");
+    // The same check when a saved config says it (serde goes through try_from).
+    let e = serde_json::from_str::<SuiteVersion>("0").unwrap_err();
+    assert!(e.to_string().contains("suite version 0 does not exist"), "{e}");
+}

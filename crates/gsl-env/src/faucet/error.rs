@@ -6,6 +6,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SuiteError {
+    #[error("suite version {0} does not exist (valid: 1, 2)")]
+    UnknownVersion(u32),
     #[error("a generated suite has between 1 and {max} faucets, not {count}")]
     Size { count: usize, max: usize },
     /// Version 2 exists for the seed and size it was curated for.

@@ -124,12 +124,12 @@ impl SuiteVersion {
 }
 
 impl TryFrom<u32> for SuiteVersion {
-    type Error = String;
-    fn try_from(n: u32) -> Result<Self, String> {
+    type Error = super::error::SuiteError;
+    fn try_from(n: u32) -> Result<Self, Self::Error> {
         match n {
             1 => Ok(SuiteVersion::V1),
             2 => Ok(SuiteVersion::V2),
-            _ => Err(format!("suite version {n} does not exist (valid: 1, 2)")),
+            _ => Err(super::error::SuiteError::UnknownVersion(n)),
         }
     }
 }

@@ -36,7 +36,7 @@ pub struct SuiteArgs {
 
 fn parse_suite_version(s: &str) -> Result<SuiteVersion, String> {
     let n: u32 = s.parse().map_err(|_| format!("'{s}' is not a suite version (valid: 1, 2)"))?;
-    SuiteVersion::try_from(n)
+    SuiteVersion::try_from(n).map_err(|e| e.to_string())
 }
 
 impl SuiteArgs {
