@@ -18,12 +18,8 @@ use std::sync::Arc;
 fn trajectory_bits() -> u64 {
     let suite = Arc::new(FaucetSuite::builtin(4, 0).unwrap());
     let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Panda));
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    let mut eat = |x: f32| {
-        for b in x.to_bits().to_le_bytes() {
-            hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    };
+    let mut bytes = Vec::new();
+    let mut eat = |x: f32| bytes.extend_from_slice(&x.to_bits().to_le_bytes());
     for v in 0..4 {
         let mut expert = Expert::with_style(STYLES[0]);
         let obs = env.reset(7, v).unwrap();
@@ -34,7 +30,7 @@ fn trajectory_bits() -> u64 {
             eat(step.reward);
         }
     }
-    hash
+    gsl_seed::fingerprint(&bytes)
 }
 
 const UPSTREAM_BITS: u64 = 0x8307_f98b_5ecf_c399;

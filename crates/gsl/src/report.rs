@@ -60,7 +60,7 @@ impl RunView {
                 let state = if p.join(DONE_FILE).exists() {
                     PhaseState::Done
                 } else if p.exists() {
-                    PhaseState::Running(curve(&p.join(crate::training::METRICS_FILE)).last().map(|c| c.0))
+                    PhaseState::Running(curve(&p.join(layout::METRICS_FILE)).last().map(|c| c.0))
                 } else {
                     PhaseState::Pending
                 };

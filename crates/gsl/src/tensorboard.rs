@@ -16,8 +16,7 @@ use gsl_rl::UpdateStats;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The folder of a phase's event files.
-pub use crate::pipeline::layout::TB_DIR;
+use crate::pipeline::layout::TB_DIR;
 const FILE_PREFIX: &str = "events.out.tfevents.";
 
 /// One update's scalars under the names SB3 and CleanRL log them as, in metrics.csv's column

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 
-pub use crate::pipeline::layout::METRICS_FILE;
+use crate::pipeline::layout::METRICS_FILE;
 const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
 
 /// The rows of a metrics.csv's text, read by column name, each with its line as written

@@ -13,9 +13,9 @@ pub mod suite;
 pub mod task;
 pub mod urdf;
 
-pub use crate::geometry::ObjError;
+pub use crate::geometry::{ObjError, TriMesh};
 pub use error::{PlanError, SuiteError, TaskError};
 pub use generator::{faucet_id, generate, Family, FaucetInfo, SuiteVersion};
 pub use mesh::{bounds, surface_mesh};
-pub use spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape, TriMesh};
+pub use spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape};
 pub use task::{FaucetSuite, TaskConfig, TurnFaucet, Variation};

@@ -2,6 +2,7 @@
 //! The generator produces these, the URDF writer serialises them, the loader parses them back,
 //! and the simulator builds a rapier scene from them.
 
+use crate::geometry::TriMesh;
 use rapier3d::math::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -137,8 +138,6 @@ pub struct Joint {
     /// Dry friction, N·m: the torque needed to move the joint at all.
     pub friction: f32,
 }
-
-pub use crate::geometry::TriMesh;
 
 /// One articulated object: a tree of links joined by fixed and revolute joints, some of whose
 /// revolute joints are switches (the handles a task may ask to turn).

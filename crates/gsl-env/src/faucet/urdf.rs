@@ -6,7 +6,8 @@
 //! The writer is ours (plain text, byte-for-byte deterministic); the reader is
 //! [`crate::urdf_xml`].
 
-use super::spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape, TriMesh};
+use super::spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape};
+use crate::geometry::TriMesh;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};

@@ -121,7 +121,7 @@ fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> R
         Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && dir.is_dir() => false,
         Err(e) => return Err(e).with_context(|| format!("cannot create {}", dir.display())),
     };
-    let lock_path = dir.join(crate::pipeline::lock::LOCK_FILE);
+    let lock_path = dir.join(crate::pipeline::layout::LOCK_FILE);
     let made_lock = !lock_path.exists();
     let lock = DirLock::acquire(dir, what)?;
     match open(dir) {

@@ -8,7 +8,7 @@ use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
-pub use super::layout::LOCK_FILE;
+use super::layout::LOCK_FILE;
 
 #[derive(Debug)]
 pub struct DirLock {

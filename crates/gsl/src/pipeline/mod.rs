@@ -65,7 +65,7 @@ pub(crate) fn only_lock_inside(dir: &Path) -> Result<bool> {
     let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
     for e in entries {
         let name = e?.file_name();
-        if name != lock::LOCK_FILE && !gsl_io::is_temporary(&name) {
+        if name != layout::LOCK_FILE && !gsl_io::is_temporary(&name) {
             return Ok(false);
         }
     }

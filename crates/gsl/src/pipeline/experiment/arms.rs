@@ -7,8 +7,8 @@ use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope};
 use crate::pipeline::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
 use crate::pipeline::layout::{
-    experiment_arms_dir, experiment_record as record_path, experiment_shared_dir,
-    GENERALIST_RECORDS as GENERALIST_DIR, WALL_SECONDS_FILE,
+    experiment_arms_dir, experiment_record, experiment_shared_dir, GENERALIST_RECORDS, METRICS_FILE,
+    RESULTS_DIR, WALL_SECONDS_FILE,
 };
 use crate::pipeline::progress::Progress;
 use crate::pipeline::{read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, DONE_FILE};
@@ -239,7 +239,7 @@ pub fn run_experiment(
         let todo: Vec<bool> = [false, true]
             .into_iter()
             .filter(|&c| !c || control)
-            .filter(|&c| !record_path(&results, &arm_name(arm, c), s).exists())
+            .filter(|&c| !experiment_record(&results, &arm_name(arm, c), s).exists())
             .collect();
         if todo.is_empty() {
             continue;
@@ -262,7 +262,7 @@ pub fn run_experiment(
 
 /// The seed's generalist and evaluation, and their record.
 fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> Result<()> {
-    let path = record_path(results, GENERALIST_DIR, s);
+    let path = experiment_record(results, GENERALIST_RECORDS, s);
     if path.exists() && shared.is_done(Phase::Eval) {
         return Ok(());
     }
@@ -289,7 +289,7 @@ fn shared_phases(shared: &Run, s: u64, results: &Path, progress: &Progress) -> R
 
 /// Steps a finished training phase ran (its metrics' last row).
 fn trained_steps(phase: &Path) -> Result<u64> {
-    let path = phase.join(crate::training::METRICS_FILE);
+    let path = phase.join(METRICS_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     Ok(crate::training::metrics_rows(&text)
         .iter()
@@ -315,7 +315,7 @@ fn run_arm(
     progress: &Progress,
 ) -> Result<()> {
     let name = arm_name(arm, control);
-    let path = record_path(results, &name, s);
+    let path = experiment_record(results, &name, s);
     progress.say(&format!("experiment: {name}, seed {s}"));
     let arms_dir = experiment_arms_dir(dir, s);
     let arm_dir = arms_dir.join(&name);

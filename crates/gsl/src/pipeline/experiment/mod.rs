@@ -17,7 +17,5 @@ pub use markdown::markdown;
 pub use records::*;
 pub use summary::{read_results, summarise, write_tables};
 
-/// Results folder of an experiment directory (what `--tables-from` reads).
-pub use super::layout::RESULTS_DIR;
 /// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
 pub const CONTROL_SUFFIX: &str = ".ppo-finetune";

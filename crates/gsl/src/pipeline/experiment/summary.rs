@@ -4,7 +4,7 @@
 use super::*;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, RunConfig};
-use crate::pipeline::layout::{is_experiment_record, GENERALIST_RECORDS as GENERALIST_DIR};
+use crate::pipeline::layout::{is_experiment_record, GENERALIST_RECORDS};
 use crate::pipeline::stats::{bootstrap, paired, pearson, spearman, Cell, Interval, Statistic, RESAMPLES};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -40,7 +40,7 @@ pub fn read_results(results: &Path) -> Result<(RunConfig, Vec<GeneralistRecord>,
             .collect();
         files.sort();
         for p in files {
-            if f.file_name().is_some_and(|n| n == GENERALIST_DIR) {
+            if f.file_name().is_some_and(|n| n == GENERALIST_RECORDS) {
                 gens.push(read_json::<GeneralistRecord>(&p)?);
             } else {
                 arms.push(read_json::<ArmRecord>(&p)?);
