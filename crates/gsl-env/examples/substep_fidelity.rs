@@ -6,7 +6,8 @@
 //! `cargo run --release -p gsl-env --example substep_fidelity -- <episodes> <candidate>...`
 //! with each candidate `SUBSTEPSxSOLVERxPGS`, e.g. `25x1x25` (500 Hz, one solver iteration of
 //! 25 PGS sweeps: the shape of ManiSkill2's PhysX setting, 25 position iterations per 500 Hz
-//! step) or `25x8x1` (is the default itself converged?). The reference runs once. Each faucet's
+//! step) or `25x8x1` (is the default itself converged?); a `/step` suffix builds the arm's
+//! mass matrix once per physics step (`25x4x1/step`). The reference runs once. Each faucet's
 //! row goes to stderr as it finishes, the table and summary to stdout.
 
 use gsl_env::faucet::expert::Expert;
@@ -31,20 +32,32 @@ fn trajectory(suite: &Arc<FaucetSuite>, task: &TaskConfig, v: usize, seed: u64) 
 }
 
 fn parse_candidate(s: &str, reference: &TaskConfig) -> Result<TaskConfig, String> {
+    // `/step`: the arm's mass matrix built once per physics step (`mass_matrix_per_step`).
+    let (shape, mass_matrix_per_step) = match s.strip_suffix("/step") {
+        Some(shape) => (shape, true),
+        None => (s, false),
+    };
     let parts: Vec<usize> =
-        s.split('x').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("{s}: {e}"))?;
+        shape.split('x').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("{s}: {e}"))?;
     match parts[..] {
         [substeps, solver_iterations, pgs_iterations] => {
-            let t = TaskConfig { substeps, solver_iterations, pgs_iterations, ..reference.clone() };
+            let t = TaskConfig {
+                substeps,
+                solver_iterations,
+                pgs_iterations,
+                mass_matrix_per_step,
+                ..reference.clone()
+            };
             t.validate().map_err(|e| format!("{s}: {e}"))?;
             Ok(t)
         }
-        _ => Err(format!("{s}: a candidate is SUBSTEPSxSOLVERxPGS, e.g. 25x1x25")),
+        _ => Err(format!("{s}: a candidate is SUBSTEPSxSOLVERxPGS[/step], e.g. 25x1x25 or 25x4x1/step")),
     }
 }
 
 fn label(t: &TaskConfig) -> String {
-    format!("{}x{}x{}", t.substeps, t.solver_iterations, t.pgs_iterations)
+    let rate = if t.mass_matrix_per_step { "/step" } else { "" };
+    format!("{}x{}x{}{rate}", t.substeps, t.solver_iterations, t.pgs_iterations)
 }
 
 fn main() {

@@ -86,6 +86,13 @@ pub struct TaskConfig {
     /// (`num_internal_pgs_iterations`; rapier's default 1). They refine the contact and joint
     /// impulses without rebuilding the mass matrix: the cheaper way to spend solver effort.
     pub pgs_iterations: usize,
+    /// Build the arm's mass matrix once per physics step instead of at each solver iteration
+    /// (our rapier's `multibody_mass_matrix_per_step`; false, rapier's behaviour, unless a
+    /// config says otherwise). rapier already builds the joint and contact rows once per step;
+    /// this makes the later iterations' free motion use that step's matrix too. Left out of a
+    /// written config when false, so configs written before it hash as they did.
+    #[serde(skip_serializing_if = "is_false")]
+    pub mass_matrix_per_step: bool,
     pub reward: RewardMode,
     /// Fingertip only: largest displacement of the effector's target per step, metres.
     pub action_scale: f32,
@@ -139,6 +146,7 @@ impl TaskConfig {
             substeps: 25,
             solver_iterations: 4,
             pgs_iterations: 1,
+            mass_matrix_per_step: false,
             reward: RewardMode::Dense,
             action_scale: 0.1,
             xy_noise: 0.05,
@@ -375,4 +383,8 @@ pub fn switch_range(lower: f32, upper: f32, fraction: f32) -> (f32, f32) {
         let init = if lower.is_finite() { lower } else { 0.0 };
         (init, init + std::f32::consts::FRAC_PI_2)
     }
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }

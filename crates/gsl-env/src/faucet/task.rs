@@ -275,6 +275,7 @@ impl Env for TurnFaucet {
         };
         scene.world.integration_parameters.num_solver_iterations = c.solver_iterations;
         scene.world.integration_parameters.num_internal_pgs_iterations = c.pgs_iterations;
+        scene.world.integration_parameters.multibody_mass_matrix_per_step = c.mass_matrix_per_step;
         let jp = &var.plan.joints[handle.joint];
         let (init_angle, target_angle) = switch_range(jp.lower, jp.upper, c.target_fraction);
         let object_top = var
