@@ -35,6 +35,26 @@ macro_rules! dispatch {
     };
 }
 
+/// tanh as a rational function (Eigen's `ptanh_float`, max error a few ulp): libm's tanhf
+/// does not vectorise and took most of a PPO minibatch step (400 × 512 per forward pass).
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.998_811_7;
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = x2 * -2.760_768_5e-16 + 2.000_188e-13;
+    p = x2 * p + -8.604_672e-11;
+    p = x2 * p + 5.122_297e-8;
+    p = x2 * p + 1.485_722_4e-5;
+    p = x2 * p + 6.372_619_3e-4;
+    p = x2 * p + 4.893_524_6e-3;
+    p *= x;
+    let mut q = x2 * 1.198_258_4e-6 + 1.185_347e-4;
+    q = x2 * q + 2.268_434_6e-3;
+    q = x2 * q + 4.893_525e-3;
+    p / q
+}
+
 /// a·b + c, fused where `F` (then an instruction, as the caller is compiled for FMA).
 #[inline(always)]
 fn madd<const F: bool>(a: f32, b: f32, c: f32) -> f32 {
@@ -296,7 +316,7 @@ dispatch!(
 #[inline(always)]
 fn bias_tanh_imp<const F: bool>(z: &mut [f32], bias: &[f32]) {
     for row in z.chunks_exact_mut(bias.len()) {
-        row.iter_mut().zip(bias).for_each(|(v, b)| *v = crate::tanh(*v + b));
+        row.iter_mut().zip(bias).for_each(|(v, b)| *v = tanh(*v + b));
     }
 }
 

@@ -177,7 +177,7 @@ pub fn kmeans(points: &Points, k: usize, seed: u64, n_init: usize) -> KMeansFit 
     use rayon::prelude::*;
     let fits: Vec<KMeansFit> = (0..n_init)
         .into_par_iter()
-        .map(|r| lloyd(points, kmeans_plus_plus(points, k, &mut crate::seeded_rng(seed, r as u64))))
+        .map(|r| lloyd(points, kmeans_plus_plus(points, k, &mut crate::rng::seeded_rng(seed, r as u64))))
         .collect();
     fits.into_iter()
         .reduce(|best, fit| if fit.inertia < best.inertia { fit } else { best })

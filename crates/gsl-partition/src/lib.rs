@@ -26,26 +26,18 @@ pub mod kmeans;
 pub mod metrics;
 pub mod pca;
 pub mod points;
+pub mod rng;
 pub mod synthetic;
 
 pub use error::{PartitionError, Result};
 pub use pca::Pca;
 pub use points::Points;
+pub use rng::seeded_rng;
 
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
-
-/// The seeded generator every random choice in this crate draws from: ChaCha8 (portable,
-/// reproducible across platforms), seeded by `seed`, on an independent `stream`.
-pub fn seeded_rng(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]

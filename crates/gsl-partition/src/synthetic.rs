@@ -8,7 +8,7 @@ use rand_distr::{Distribution, StandardNormal};
 /// belongs to blob i mod centres), with standard deviation `spread`. Centres lie on a grid of
 /// spacing 10, so blobs with spread ≤ 1 never overlap in practice.
 pub fn blobs(n: usize, d: usize, centres: usize, spread: f64, seed: u64) -> (Points, Vec<usize>) {
-    let mut rng = crate::seeded_rng(seed, 0);
+    let mut rng = crate::rng::seeded_rng(seed, 0);
     let side = (centres as f64).powf(1.0 / d as f64).ceil().max(2.0) as usize;
     let centre = |c: usize| -> Vec<f64> {
         let mut rest = c;
@@ -35,7 +35,7 @@ pub fn blobs(n: usize, d: usize, centres: usize, spread: f64, seed: u64) -> (Poi
 
 /// `n` points uniform in the unit cube of dimension `d`.
 pub fn uniform(n: usize, d: usize, seed: u64) -> Points {
-    let mut rng = crate::seeded_rng(seed, 0);
+    let mut rng = crate::rng::seeded_rng(seed, 0);
     let data = (0..n * d).map(|_| rng.random::<f64>()).collect();
     Points::new(n, d, data).expect("finite")
 }

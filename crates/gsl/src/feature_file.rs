@@ -35,6 +35,8 @@ pub enum FeatureFileError {
     Csv { path: PathBuf, message: String },
     #[error("{path}: {message}")]
     Npy { path: PathBuf, message: String },
+    #[error("{path} has no row for {id} (ids must match the suite's)")]
+    MissingId { path: PathBuf, id: String },
     #[error("{path}: has {got} ids but the features have {expected} rows")]
     IdCount { path: PathBuf, got: usize, expected: usize },
 }
@@ -52,6 +54,22 @@ pub fn load(path: &Path) -> Result<FeatureTable, FeatureFileError> {
         Some("csv") => load_csv(path),
         _ => Err(FeatureFileError::Extension { path: path.to_owned() }),
     }
+}
+
+/// The rows of the features file at `path` for these ids, in their order; an id it lacks is
+/// an error.
+pub fn rows_for(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>, FeatureFileError> {
+    let t = load(path)?;
+    ids.iter()
+        .map(|id| {
+            let row = t
+                .ids
+                .iter()
+                .position(|x| x == id)
+                .ok_or_else(|| FeatureFileError::MissingId { path: path.to_owned(), id: id.clone() })?;
+            Ok(t.points.row(row).to_vec())
+        })
+        .collect()
 }
 
 /// The sidecar id file of a `.npy` feature file: `feats.npy` → `feats.ids.csv`.

@@ -145,7 +145,7 @@ impl From<SuiteVersion> for u32 {
 pub const V2_SIZE: f32 = 0.30;
 /// The suite seed and size version 2 was curated for; smaller suites are its first faucets.
 pub const V2_SEED: u64 = 0;
-pub const V2_COUNT: usize = 60;
+pub const V2_COUNT: usize = super::curated::V2_CANDIDATES.len();
 
 /// Generates faucet `index` of the version-1 suite with this seed.
 pub fn generate(index: usize, count: usize, seed: u64) -> (FaucetInfo, ArticulatedObject) {

@@ -133,7 +133,7 @@ fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> R
             }
             if made_dir {
                 // Fails, and so keeps the directory, if anything but our own files is inside.
-                crate::pipeline::remove_own_temporaries(dir);
+                crate::pipeline::run::remove_own_temporaries(dir);
                 let _ = std::fs::remove_dir(dir);
             }
             drop(lock);
@@ -234,7 +234,7 @@ pub struct SpecialistArgs {
 /// `gsl specialist`: trains and evaluates exactly one specialist of a run (what each Slurm
 /// array task runs); resumes from its own checkpoint.
 pub fn specialist(args: &SpecialistArgs) -> Result<()> {
-    if !args.run_dir.join(crate::pipeline::CONFIG_FILE).exists() {
+    if !args.run_dir.join(crate::pipeline::layout::CONFIG_FILE).exists() {
         anyhow::bail!("{}: not a run directory (no config.toml)", args.run_dir.display());
     }
     let run = Run::open(&args.run_dir, None, Progress::new(false))?;

@@ -134,7 +134,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
             bail!("{} was made by another config; resume without --config or use a new --out", dir.display());
         }
         cfg = saved;
-    } else if dir.join(crate::pipeline::MARKER_FILE).exists()
+    } else if dir.join(crate::pipeline::layout::MARKER_FILE).exists()
         || crate::pipeline::layout::phases_dir(dir).exists()
     {
         bail!(

@@ -1,7 +1,8 @@
 //! The report's PNG plots, drawn with plotters' bitmap backend and a bundled font (DejaVu Sans,
 //! registered with plotters' ab_glyph renderer) so text draws on a machine without fontconfig.
 
-use super::{curve, RunView};
+use super::view::RunView;
+use crate::training::curve;
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::path::Path;

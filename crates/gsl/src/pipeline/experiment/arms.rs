@@ -1,17 +1,20 @@
 //! Running the experiment: each seed's shared generalist, each arm from copies of its phases,
 //! and the records they leave.
 
-use super::*;
+use super::records::*;
+use super::summary::write_tables;
 use crate::features::Encoder;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope};
+use crate::pipeline::layout::DONE_FILE;
 use crate::pipeline::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
 use crate::pipeline::layout::{
     experiment_arms_dir, experiment_record, experiment_shared_dir, GENERALIST_RECORDS, METRICS_FILE,
     RESULTS_DIR, WALL_SECONDS_FILE,
 };
 use crate::pipeline::progress::Progress;
-use crate::pipeline::{read_checked, EvalTable, PartitionRecord, Run, SpecialistRecord, DONE_FILE};
+use crate::pipeline::records::read_checked;
+use crate::pipeline::{EvalTable, PartitionRecord, Run, SpecialistRecord};
 use anyhow::{bail, Context, Result};
 use gsl_partition::Method;
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! The experiment's tables as markdown.
 
-use super::*;
+use super::records::*;
 use crate::percent::points as pct;
 use crate::pipeline::config::{RunConfig, Selection};
 use crate::pipeline::stats::Interval;

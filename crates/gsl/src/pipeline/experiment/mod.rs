@@ -16,6 +16,3 @@ pub use arms::run_experiment;
 pub use markdown::markdown;
 pub use records::*;
 pub use summary::{read_results, summarise, write_tables};
-
-/// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
-pub const CONTROL_SUFFIX: &str = ".ppo-finetune";

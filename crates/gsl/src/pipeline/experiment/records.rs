@@ -6,6 +6,9 @@ use crate::pipeline::SuccessStats;
 use crate::training::VariationEval;
 use serde::{Deserialize, Serialize};
 
+/// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
+pub const CONTROL_SUFFIX: &str = ".ppo-finetune";
+
 /// Success in both evaluation modes (same episode seeds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Modes {

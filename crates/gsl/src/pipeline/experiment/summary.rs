@@ -1,7 +1,8 @@
 //! The statistics of the records: per-arm means with bootstrap intervals, paired differences,
 //! phase 2's correlations.
 
-use super::*;
+use super::markdown::markdown;
+use super::records::*;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, RunConfig};
 use crate::pipeline::layout::{is_experiment_record, GENERALIST_RECORDS};
