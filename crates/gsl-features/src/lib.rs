@@ -22,6 +22,8 @@ pub enum FeatureError {
     Geometry(#[from] GeometryError),
     #[error(transparent)]
     Weights(#[from] WeightsError),
+    #[error("unknown encoder '{0}' (valid: pointnet2, shape-hist)")]
+    UnknownEncoder(String),
     #[error("--points {0}: between 16 and 1,000,000 points are sampled per object")]
     Points(usize),
     #[error("{name}: {error}")]
@@ -56,12 +58,12 @@ impl Encoder {
 }
 
 impl std::str::FromStr for Encoder {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Encoder, String> {
+    type Err = FeatureError;
+    fn from_str(s: &str) -> std::result::Result<Encoder, FeatureError> {
         match s {
             "pointnet2" => Ok(Encoder::Pointnet2),
             "shape-hist" => Ok(Encoder::ShapeHist),
-            _ => Err(format!("unknown encoder '{s}' (valid: pointnet2, shape-hist)")),
+            _ => Err(FeatureError::UnknownEncoder(s.into())),
         }
     }
 }

@@ -12,6 +12,8 @@ pub enum PartitionError {
     Shape { n: usize, d: usize, len: usize },
     #[error("row {row}, column {col}: value {value} is not finite")]
     NonFinite { row: usize, col: usize, value: f64 },
+    #[error("unknown partition method '{0}' (expected random, kmeans, balanced-greedy or balanced-optimal)")]
+    UnknownMethod(String),
     #[error("k must be at least 1")]
     ZeroK,
     #[error("k = {k} exceeds the number of rows ({n}); every group needs at least one variation")]

@@ -70,11 +70,9 @@ impl fmt::Display for Method {
 }
 
 impl FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            format!("unknown partition method '{s}' (expected random, kmeans, balanced-greedy or balanced-optimal)")
-        })
+    type Err = PartitionError;
+    fn from_str(s: &str) -> Result<Self> {
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| PartitionError::UnknownMethod(s.into()))
     }
 }
 

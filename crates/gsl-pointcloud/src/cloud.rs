@@ -116,7 +116,7 @@ pub fn load_points(path: &Path) -> Result<Vec<Point>, GeometryError> {
         Some("ply") => crate::ply::read(path)?.vertices,
         Some("npy") => {
             let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-            let arr = crate::npy::read(&bytes).map_err(read)?;
+            let arr = crate::npy::read(&bytes).map_err(|e| read(e.to_string()))?;
             if arr.shape.len() != 2 || arr.shape[1] != 3 {
                 return Err(read(format!("shape {:?}: expected [n, 3]", arr.shape)));
             }

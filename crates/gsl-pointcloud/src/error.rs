@@ -21,6 +21,10 @@ pub enum GeometryError {
     ZeroArea { what: String },
     #[error("{what}: {got} points, but at least {need} are needed")]
     TooFewPoints { what: String, got: usize, need: usize },
+    /// Bytes that are not a valid file of their format (`.npy`, a PLY header), read before
+    /// anyone knows the file's name: the caller adds it.
+    #[error("{message}")]
+    Format { message: String },
     #[error("cannot write {path}: {message}")]
     Write { path: PathBuf, message: String },
 }

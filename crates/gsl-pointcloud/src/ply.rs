@@ -7,8 +7,12 @@ use std::path::Path;
 /// What ply-rs does not check before it trusts a header (found by fuzzing): a number too long
 /// for a u64 panics its parser, and an element count larger than the file could ever hold
 /// would be allocated. Checked here on the header's text.
-fn check_ply_header(bytes: &[u8]) -> Result<(), String> {
-    let end = bytes.windows(10).position(|w| w == b"end_header").ok_or("no end_header line")?;
+fn check_ply_header(bytes: &[u8]) -> Result<(), GeometryError> {
+    let format = |message: String| GeometryError::Format { message };
+    let end = bytes
+        .windows(10)
+        .position(|w| w == b"end_header")
+        .ok_or_else(|| format("no end_header line".into()))?;
     let header = String::from_utf8_lossy(&bytes[..end]);
     for line in header.lines() {
         let mut run = String::new();
@@ -17,7 +21,7 @@ fn check_ply_header(bytes: &[u8]) -> Result<(), String> {
                 run.push(c);
             } else if !run.is_empty() {
                 if run.parse::<u64>().is_err() {
-                    return Err(format!("header line '{line}': the number {run} is too large"));
+                    return Err(format(format!("header line '{line}': the number {run} is too large")));
                 }
                 run.clear();
             }
@@ -25,10 +29,10 @@ fn check_ply_header(bytes: &[u8]) -> Result<(), String> {
         let words: Vec<&str> = line.split_whitespace().collect();
         if let ["element", _, count] = words.as_slice() {
             if count.parse::<u64>().is_ok_and(|n| n > bytes.len() as u64) {
-                return Err(format!(
+                return Err(format(format!(
                     "header line '{line}': more elements than a file of {} bytes holds",
                     bytes.len()
-                ));
+                )));
             }
         }
     }
@@ -46,7 +50,7 @@ pub fn read(path: &Path) -> Result<PlyData, GeometryError> {
     use ply_rs::ply::Property;
     let read = |message: String| GeometryError::Read { path: path.to_owned(), message };
     let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-    check_ply_header(&bytes).map_err(read)?;
+    check_ply_header(&bytes).map_err(|e| read(e.to_string()))?;
     let mut f = std::io::Cursor::new(&bytes);
     let ply = ply_rs::parser::Parser::<ply_rs::ply::DefaultElement>::new()
         .read_ply(&mut f)

@@ -83,7 +83,7 @@ pub const MAX_FEATURE_FILE_BYTES: u64 = 1 << 30;
 fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let npy_err = |message: String| FeatureFileError::Npy { path: path.to_owned(), message };
     let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES).map_err(|e| npy_err(e.to_string()))?;
-    let arr = gsl_pointcloud::npy::read(&bytes).map_err(npy_err)?;
+    let arr = gsl_pointcloud::npy::read(&bytes).map_err(|e| npy_err(e.to_string()))?;
     let shape = arr.shape;
     if shape.len() != 2 {
         return Err(npy_err(format!("shape {shape:?}: expected a 2-D array [n, d]")));

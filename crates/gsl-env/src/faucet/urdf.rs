@@ -198,8 +198,8 @@ pub fn urdf_path(dir: &Path) -> Option<PathBuf> {
 pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Reads a text file that must be a regular file of at most [`MAX_FILE_BYTES`].
-pub(crate) fn read_text(path: &Path) -> Result<String, String> {
-    gsl_io::read_text_capped(path, MAX_FILE_BYTES).map_err(|e| e.to_string())
+pub(crate) fn read_text(path: &Path) -> Result<String, gsl_io::ReadError> {
+    gsl_io::read_text_capped(path, MAX_FILE_BYTES)
 }
 
 /// Per-object metadata in ManiSkill2's format (`mani_skill2/assets/partnet_mobility/meta/
@@ -241,12 +241,12 @@ pub fn load_with(
 ) -> Result<(ArticulatedObject, LoadReport), LoadError> {
     let urdf_path = urdf_path(dir).unwrap_or_else(|| dir.join(URDF_FILE));
     let io = |path: &Path, error: String| LoadError::Io { path: path.to_path_buf(), error };
-    let urdf = read_text(&urdf_path).map_err(|e| io(&urdf_path, e))?;
+    let urdf = read_text(&urdf_path).map_err(|e| io(&urdf_path, e.to_string()))?;
     let semantics_path = dir.join(SEMANTICS_FILE);
     let (semantics, switches_from) = match meta.and_then(|m| m.semantics.clone()) {
         Some(entries) => (Some(entries), "metadata"),
         None if semantics_path.exists() => {
-            let text = read_text(&semantics_path).map_err(|e| io(&semantics_path, e))?;
+            let text = read_text(&semantics_path).map_err(|e| io(&semantics_path, e.to_string()))?;
             (Some(parse_semantics(&text, &semantics_path)?), SEMANTICS_FILE)
         }
         None => (None, "every revolute joint"),
@@ -265,11 +265,11 @@ pub fn load_with(
         if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
             return Err(MeshError::Outside);
         }
-        let full = std::fs::canonicalize(dir.join(rel)).map_err(|e| MeshError::Read(e.to_string()))?;
+        let full = std::fs::canonicalize(dir.join(rel)).map_err(|e| MeshError::Read(e.into()))?;
         if !full.starts_with(&root) {
             return Err(MeshError::Outside);
         }
-        read_text(&full).map_err(MeshError::Read)
+        read_text(&full).map_err(|e| MeshError::Read(e.into()))
     })?;
     Ok((obj, report))
 }
@@ -279,7 +279,8 @@ pub fn load_with(
 pub enum MeshError {
     /// The path leaves the object's folder.
     Outside,
-    Read(String),
+    /// Reading it failed: any reader's error (a file's, or an in-memory suite's), shown as is.
+    Read(Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// `semantics.txt`: one line per link, `<link> <joint kind> <label>`.
@@ -310,12 +311,10 @@ pub fn parse(
     urdf: &str,
     semantics: Option<&str>,
     path: &Path,
-    read_mesh: impl Fn(&str) -> Result<String, String>,
+    read_mesh: impl Fn(&str) -> Result<String, MeshError>,
 ) -> Result<ArticulatedObject, LoadError> {
     let entries = semantics.map(|t| parse_semantics(t, &path.with_file_name(SEMANTICS_FILE))).transpose()?;
-    parse_with(name, urdf, entries.as_deref(), path, &mut LoadReport::default(), |f| {
-        read_mesh(f).map_err(MeshError::Read)
-    })
+    parse_with(name, urdf, entries.as_deref(), path, &mut LoadReport::default(), read_mesh)
 }
 
 fn parse_with(
@@ -380,7 +379,7 @@ fn parse_with(
                             path: p(),
                             link: l.name.clone(),
                             mesh: file.clone(),
-                            error,
+                            error: error.to_string(),
                         },
                     })?;
                     let bad_mesh = |e: crate::geometry::ObjError| LoadError::BadMesh {
@@ -574,6 +573,6 @@ pub fn through_files(obj: &ArticulatedObject) -> Result<ArticulatedObject, LoadE
     let files: BTreeMap<String, String> = export_files(obj).into_iter().collect();
     let path = PathBuf::from(format!("<builtin>/{}/{URDF_FILE}", obj.name));
     parse(&obj.name, &files[URDF_FILE], files.get(SEMANTICS_FILE).map(String::as_str), &path, |f| {
-        files.get(f).cloned().ok_or_else(|| "no such file".to_string())
+        files.get(f).cloned().ok_or_else(|| MeshError::Read("no such file".into()))
     })
 }

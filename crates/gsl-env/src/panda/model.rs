@@ -105,17 +105,28 @@ impl PandaModel {
     /// The vendored model, parsed once per process.
     pub fn get() -> &'static PandaModel {
         static MODEL: OnceLock<PandaModel> = OnceLock::new();
-        MODEL.get_or_init(|| PandaModel::parse(URDF).expect("vendored Panda URDF is valid"))
+        MODEL.get_or_init(|| PandaModel::parse(URDF))
     }
 
-    fn parse(text: &str) -> Result<PandaModel, String> {
+    /// The model from the vendored URDF. It is compiled in, not user input, and
+    /// `tests/panda.rs` loads it: a missing joint, link or mesh here is a bug in the build, so
+    /// it panics naming it instead of returning an error no caller could act on.
+    fn parse(text: &str) -> PandaModel {
         use crate::urdf_xml::{self, Geometry, JointType};
-        let robot = urdf_xml::read(text).map_err(|e| e.to_string())?;
+        let robot = urdf_xml::read(text).expect("the vendored Panda URDF parses");
         let joint = |name: &str| {
-            robot.joints.iter().find(|j| j.name == name).ok_or_else(|| format!("no joint {name}"))
+            robot
+                .joints
+                .iter()
+                .find(|j| j.name == name)
+                .unwrap_or_else(|| panic!("vendored Panda: no joint {name}"))
         };
-        let link = |name: &str| -> Result<LinkModel, String> {
-            let l = robot.links.iter().find(|l| l.name == name).ok_or_else(|| format!("no link {name}"))?;
+        let link = |name: &str| -> LinkModel {
+            let l = robot
+                .links
+                .iter()
+                .find(|l| l.name == name)
+                .unwrap_or_else(|| panic!("vendored Panda: no link {name}"));
             let li = l.inertial.clone().unwrap_or_default();
             let [ixx, ixy, ixz, iyy, iyz, izz] = li.inertia;
             let inertial = Inertial {
@@ -135,43 +146,43 @@ impl PandaModel {
                         let bytes = MESHES
                             .iter()
                             .find(|(n, _)| *n == file)
-                            .ok_or_else(|| format!("mesh {filename} not vendored"))?
+                            .unwrap_or_else(|| panic!("vendored Panda: mesh {filename} not vendored"))
                             .1;
                         let mesh = stl_mesh(bytes);
                         (CollisionShape::Hull(mesh.vertices.clone()), mesh)
                     }
-                    other => return Err(format!("link {name}: unexpected collision geometry {other:?}")),
+                    other => panic!("vendored Panda: link {name}: unexpected collision geometry {other:?}"),
                 };
                 collision.push((pose(&c.origin), shape));
                 meshes.push((pose(&c.origin), mesh));
             }
-            Ok(LinkModel { name: name.into(), inertial, collision, meshes })
+            LinkModel { name: name.into(), inertial, collision, meshes }
         };
-        let moving = |name: &str| -> Result<JointModel, String> {
-            let j = joint(name)?;
-            Ok(JointModel {
+        let moving = |name: &str| -> JointModel {
+            let j = joint(name);
+            JointModel {
                 name: name.into(),
                 origin: pose(&j.origin),
                 axis: Unit::new_normalize(Vector3::from(j.axis)),
                 lower: j.limit.map_or(0.0, |l| l.0),
                 upper: j.limit.map_or(0.0, |l| l.1),
                 prismatic: j.kind == JointType::Prismatic,
-            })
+            }
         };
-        let mut links = vec![link("panda_link0")?];
+        let mut links = vec![link("panda_link0")];
         let mut joints = Vec::new();
         for i in 1..=7 {
-            joints.push(moving(&format!("panda_joint{i}"))?);
-            links.push(link(&format!("panda_link{i}"))?);
+            joints.push(moving(&format!("panda_joint{i}")));
+            links.push(link(&format!("panda_link{i}")));
         }
-        links.push(link("panda_hand")?);
-        links.push(link("panda_leftfinger")?);
-        links.push(link("panda_rightfinger")?);
-        joints.push(moving("panda_finger_joint1")?);
-        joints.push(moving("panda_finger_joint2")?);
-        let link7_to_hand = pose(&joint("panda_joint8")?.origin) * pose(&joint("panda_hand_joint")?.origin);
-        let hand_to_tcp = pose(&joint("panda_hand_tcp_joint")?.origin);
-        Ok(PandaModel { links, joints, link7_to_hand, hand_to_tcp })
+        links.push(link("panda_hand"));
+        links.push(link("panda_leftfinger"));
+        links.push(link("panda_rightfinger"));
+        joints.push(moving("panda_finger_joint1"));
+        joints.push(moving("panda_finger_joint2"));
+        let link7_to_hand = pose(&joint("panda_joint8").origin) * pose(&joint("panda_hand_joint").origin);
+        let hand_to_tcp = pose(&joint("panda_hand_tcp_joint").origin);
+        PandaModel { links, joints, link7_to_hand, hand_to_tcp }
     }
 
     pub fn arm_limits(&self) -> [(f64, f64); ARM_DOF] {

@@ -34,9 +34,9 @@ pub struct SuiteArgs {
     pub suite_version: Option<SuiteVersion>,
 }
 
-fn parse_suite_version(s: &str) -> Result<SuiteVersion, String> {
-    let n: u32 = s.parse().map_err(|_| format!("'{s}' is not a suite version (valid: 1, 2)"))?;
-    SuiteVersion::try_from(n).map_err(|e| e.to_string())
+fn parse_suite_version(s: &str) -> Result<SuiteVersion> {
+    let n: u32 = s.parse().map_err(|_| anyhow::anyhow!("'{s}' is not a suite version (valid: 1, 2)"))?;
+    Ok(SuiteVersion::try_from(n)?)
 }
 
 impl SuiteArgs {

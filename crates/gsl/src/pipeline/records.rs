@@ -4,7 +4,7 @@
 
 use crate::fsio::read_json;
 use crate::training::VariationEval;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -63,23 +63,20 @@ pub struct EvalTable {
 impl EvalTable {
     /// The table is whole: rows, each variation once and inside a suite of `n` (when known),
     /// rates in [0, 1]. An edited or damaged `table.json` is an error, not an index panic.
-    pub fn check(&self, n: Option<usize>) -> std::result::Result<(), String> {
+    pub fn check(&self, n: Option<usize>) -> Result<()> {
         if self.rows.is_empty() {
-            return Err("no rows".into());
+            bail!("no rows");
         }
         let mut seen = std::collections::BTreeSet::new();
         for r in &self.rows {
             if n.is_some_and(|n| r.variation >= n) {
-                return Err(format!("variation {} is outside the suite of {}", r.variation, n.unwrap_or(0)));
+                bail!("variation {} is outside the suite of {}", r.variation, n.unwrap_or(0));
             }
             if !seen.insert(r.variation) {
-                return Err(format!("variation {} appears twice", r.variation));
+                bail!("variation {} appears twice", r.variation);
             }
             if !(0.0..=1.0).contains(&r.success_rate) {
-                return Err(format!(
-                    "variation {}: success rate {} is not in [0, 1]",
-                    r.variation, r.success_rate
-                ));
+                bail!("variation {}: success rate {} is not in [0, 1]", r.variation, r.success_rate);
             }
         }
         Ok(())
@@ -187,19 +184,19 @@ pub fn specialists_mean<'a>(records: impl IntoIterator<Item = &'a SpecialistReco
 impl PartitionRecord {
     /// The record is whole: k non-empty groups of variations inside a suite of `n` (when
     /// known), one label per selected variation.
-    pub fn check(&self, n: Option<usize>, k: usize) -> std::result::Result<(), String> {
+    pub fn check(&self, n: Option<usize>, k: usize) -> Result<()> {
         if self.groups.len() != k || self.k != k {
-            return Err(format!("{} groups (k = {}), but the run's k is {k}", self.groups.len(), self.k));
+            bail!("{} groups (k = {}), but the run's k is {k}", self.groups.len(), self.k);
         }
         if let Some(g) = self.groups.iter().position(|g| g.is_empty()) {
-            return Err(format!("group {g} is empty"));
+            bail!("group {g} is empty");
         }
         if self.labels.len() != self.selected.len() || self.labels.iter().any(|&l| l >= k) {
-            return Err("labels do not match the selected variations and k".into());
+            bail!("labels do not match the selected variations and k");
         }
         if let Some(n) = n {
             if let Some(v) = self.groups.iter().flatten().chain(&self.selected).find(|&&v| v >= n) {
-                return Err(format!("variation {v} is outside the suite of {n}"));
+                bail!("variation {v} is outside the suite of {n}");
             }
         }
         Ok(())
@@ -209,7 +206,7 @@ impl PartitionRecord {
 /// Reads a result file and checks it, naming the file when it is damaged.
 pub(crate) fn read_checked<T: for<'de> Deserialize<'de>>(
     path: &Path,
-    check: impl FnOnce(&T) -> std::result::Result<(), String>,
+    check: impl FnOnce(&T) -> Result<()>,
 ) -> Result<T> {
     let value: T = read_json(path)?;
     check(&value).map_err(|e| {

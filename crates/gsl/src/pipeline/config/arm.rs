@@ -37,24 +37,29 @@ impl Arm {
 }
 
 impl std::str::FromStr for Arm {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Arm, String> {
+    type Err = anyhow::Error;
+    fn from_str(s: &str) -> anyhow::Result<Arm> {
         let bad = || {
             format!(
                 "arm '{s}': expected <method>-<k> (random, kmeans, balanced-greedy, balanced-optimal), shape-hist-<k>, oracle-<k>, continued-selected-<k> or continued-all-<k>"
             )
         };
-        let (m, k) = s.rsplit_once('-').ok_or_else(bad)?;
-        let k: usize = k.parse().map_err(|_| bad())?;
+        let (m, k) = s.rsplit_once('-').ok_or_else(|| anyhow::anyhow!(bad()))?;
+        let k: usize = k.parse().map_err(|_| anyhow::anyhow!(bad()))?;
         if k == 0 {
-            return Err(format!("arm '{s}': k must be at least 1"));
+            anyhow::bail!("arm '{s}': k must be at least 1");
         }
         Ok(match m {
             "shape-hist" => Arm::ShapeHist { k },
             "oracle" => Arm::Oracle { k },
             "continued-selected" => Arm::Continued { scope: Scope::Selected, k },
             "continued-all" => Arm::Continued { scope: Scope::All, k },
-            _ => Arm::Partition { method: m.parse().map_err(|e: String| format!("{}: {e}", bad()))?, k },
+            _ => Arm::Partition {
+                method: m
+                    .parse()
+                    .map_err(|e: gsl_partition::PartitionError| anyhow::anyhow!("{}: {e}", bad()))?,
+                k,
+            },
         })
     }
 }
