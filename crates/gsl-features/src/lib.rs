@@ -3,7 +3,6 @@
 //! the report's plots, `gsl bench` and the Python package all compute it.
 
 use gsl_pointcloud::descriptor::shape_histogram;
-use gsl_pointcloud::pointnet2::WeightsError;
 use gsl_pointcloud::{load_points, sample_surface, GeometryError, Mesh, Point};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -20,8 +19,6 @@ pub enum FeatureError {
     Object(#[from] gsl_env::faucet::urdf::LoadError),
     #[error(transparent)]
     Geometry(#[from] GeometryError),
-    #[error(transparent)]
-    Weights(#[from] WeightsError),
     #[error("unknown encoder '{0}' (valid: pointnet2, shape-hist)")]
     UnknownEncoder(String),
     #[error("--points {0}: between 16 and 1,000,000 points are sampled per object")]

@@ -1,4 +1,5 @@
-//! The one error type of geometry input and output (meshes, point clouds, their files).
+//! The crate's one error type: geometry input and output (meshes, point clouds, their files)
+//! and the networks' weights files.
 
 use std::path::PathBuf;
 use thiserror::Error;
@@ -25,6 +26,13 @@ pub enum GeometryError {
     /// anyone knows the file's name: the caller adds it.
     #[error("{message}")]
     Format { message: String },
+    /// A network's weights file (safetensors) cannot be read or parsed.
+    #[error("{path}: cannot read weights: {message}")]
+    WeightsRead { path: PathBuf, message: String },
+    #[error("{path}: missing tensor '{name}'")]
+    MissingTensor { path: PathBuf, name: String },
+    #[error("{path}: tensor '{name}' has shape {got:?}, expected {expected}")]
+    TensorShape { path: PathBuf, name: String, got: Vec<usize>, expected: String },
     #[error("cannot write {path}: {message}")]
     Write { path: PathBuf, message: String },
 }

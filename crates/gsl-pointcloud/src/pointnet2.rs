@@ -5,22 +5,13 @@
 //! output of the last layer. Sampling is deterministic: FPS from index 0, ball query in index order.
 
 use crate::cloud::{ball_query, farthest_point_sample, Point};
+use crate::error::GeometryError;
 use safetensors::tensor::Dtype;
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const BN_EPS: f32 = 1e-5;
-
-#[derive(Debug, thiserror::Error)]
-pub enum WeightsError {
-    #[error("{path}: cannot read weights: {message}")]
-    Read { path: PathBuf, message: String },
-    #[error("{path}: missing tensor '{name}'")]
-    Missing { path: PathBuf, name: String },
-    #[error("{path}: tensor '{name}' has shape {got:?}, expected {expected}")]
-    Shape { path: PathBuf, name: String, got: Vec<usize>, expected: String },
-}
 
 /// One 1×1 convolution with its batch norm folded in: y = relu(scale ⊙ (W x) + shift).
 #[derive(Debug, Clone)]
@@ -215,26 +206,26 @@ impl PointNet2 {
     /// safetensors file; the classifier head, if present, is ignored. Layer widths come from the
     /// tensors; sampling settings from metadata keys `sa{k}.npoint|radius|nsample` when given,
     /// else the SSG defaults.
-    pub fn load(path: &Path) -> Result<PointNet2, WeightsError> {
+    pub fn load(path: &Path) -> Result<PointNet2, GeometryError> {
         // The shipped network is 1.8 MB; the full-size PointNet++ SSG about 7 MB.
         const MAX_WEIGHTS_BYTES: u64 = 1 << 30;
         let bytes = gsl_io::read_capped(path, MAX_WEIGHTS_BYTES)
-            .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
+            .map_err(|e| GeometryError::WeightsRead { path: path.into(), message: e.to_string() })?;
         PointNet2::from_bytes(&bytes, path)
     }
 
     /// As [`PointNet2::load`], from the bytes of a safetensors file (`path` names it in errors).
-    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<PointNet2, WeightsError> {
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<PointNet2, GeometryError> {
         let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| WeightsError::Read { path: path.into(), message: e.to_string() })?;
+            .map_err(|e| GeometryError::WeightsRead { path: path.into(), message: e.to_string() })?;
         let meta: HashMap<String, String> = SafeTensors::read_metadata(bytes)
             .ok()
             .and_then(|(_, h)| h.metadata().clone())
             .unwrap_or_default();
-        let get = |name: &str| -> Result<(Vec<usize>, Vec<f32>), WeightsError> {
+        let get = |name: &str| -> Result<(Vec<usize>, Vec<f32>), GeometryError> {
             let t = st
                 .tensor(name)
-                .map_err(|_| WeightsError::Missing { path: path.into(), name: name.into() })?;
+                .map_err(|_| GeometryError::MissingTensor { path: path.into(), name: name.into() })?;
             let data: Vec<f32> = match t.dtype() {
                 Dtype::F32 => {
                     t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()
@@ -245,7 +236,7 @@ impl PointNet2 {
                     .map(|c| f64::from_le_bytes(c.try_into().unwrap()) as f32)
                     .collect(),
                 other => {
-                    return Err(WeightsError::Read {
+                    return Err(GeometryError::WeightsRead {
                         path: path.into(),
                         message: format!("tensor '{name}' is {other:?}, expected F32"),
                     })
@@ -253,7 +244,7 @@ impl PointNet2 {
             };
             Ok((t.shape().to_vec(), data))
         };
-        let shape_err = |name: &str, got: Vec<usize>, expected: String| WeightsError::Shape {
+        let shape_err = |name: &str, got: Vec<usize>, expected: String| GeometryError::TensorShape {
             path: path.into(),
             name: name.into(),
             got,
@@ -277,7 +268,7 @@ impl PointNet2 {
                 let wname = key(&format!("mlp_convs.{i}.weight"));
                 if st.tensor(&wname).is_err() {
                     if i == 0 {
-                        return Err(WeightsError::Missing { path: path.into(), name: wname });
+                        return Err(GeometryError::MissingTensor { path: path.into(), name: wname });
                     }
                     break;
                 }
@@ -286,7 +277,7 @@ impl PointNet2 {
                     return Err(shape_err(&wname, ws, format!("[out, {last}, 1, 1]")));
                 }
                 let out = ws[0];
-                let vec_of = |s: String| -> Result<Vec<f32>, WeightsError> {
+                let vec_of = |s: String| -> Result<Vec<f32>, GeometryError> {
                     let (sh, v) = get(&s)?;
                     if sh != [out] {
                         return Err(shape_err(&s, sh, format!("[{out}]")));
@@ -317,9 +308,9 @@ impl PointNet2 {
     }
 
     /// The global feature of one cloud (already normalised to the unit sphere).
-    pub fn encode(&self, points: &[Point]) -> Result<Vec<f32>, crate::GeometryError> {
+    pub fn encode(&self, points: &[Point]) -> Result<Vec<f32>, GeometryError> {
         if points.len() < self.min_points() {
-            return Err(crate::GeometryError::TooFewPoints {
+            return Err(GeometryError::TooFewPoints {
                 what: "PointNet++ input".into(),
                 got: points.len(),
                 need: self.min_points(),

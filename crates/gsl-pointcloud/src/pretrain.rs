@@ -7,7 +7,8 @@
 
 use crate::cloud::Point;
 use crate::corpus::{self, CLASSES};
-use crate::pointnet2::{set_abstraction, Conv, Sampling, WeightsError};
+use crate::error::GeometryError;
+use crate::pointnet2::{set_abstraction, Conv, Sampling};
 use gsl_nn::kernels::gemm_strided;
 use gsl_nn::Adam;
 use rand::SeedableRng;
@@ -356,8 +357,8 @@ pub fn train(cfg: PretrainConfig, mut progress: impl FnMut(usize, f32, f32)) -> 
 impl Net {
     /// Reads weights written by [`save`] (encoder and head), with the training config from the
     /// file's metadata.
-    pub fn load(path: &Path) -> Result<(Net, f64), WeightsError> {
-        let read = |message: String| WeightsError::Read { path: path.to_path_buf(), message };
+    pub fn load(path: &Path) -> Result<(Net, f64), GeometryError> {
+        let read = |message: String| GeometryError::WeightsRead { path: path.to_path_buf(), message };
         let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
         let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| read(e.to_string()))?;
         let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).map_err(|e| read(e.to_string()))?;
@@ -371,12 +372,12 @@ impl Net {
             .and_then(|a| a.parse().ok())
             .ok_or_else(|| read("no heldout_accuracy in the metadata".into()))?;
         let mut net = Net::new(cfg);
-        let mut fill = |name: String, at: usize, len: usize| -> Result<(), WeightsError> {
+        let mut fill = |name: String, at: usize, len: usize| -> Result<(), GeometryError> {
             let t = st
                 .tensor(&name)
-                .map_err(|_| WeightsError::Missing { path: path.to_path_buf(), name: name.clone() })?;
+                .map_err(|_| GeometryError::MissingTensor { path: path.to_path_buf(), name: name.clone() })?;
             if t.dtype() != Dtype::F32 || t.data().len() != 4 * len {
-                return Err(WeightsError::Shape {
+                return Err(GeometryError::TensorShape {
                     path: path.to_path_buf(),
                     name,
                     got: t.shape().to_vec(),

@@ -91,10 +91,12 @@ fn shipped_weights_reach_their_recorded_accuracy() {
 
 #[test]
 fn loading_bad_weights_is_an_error_naming_the_file() {
-    use gsl_pointcloud::pointnet2::WeightsError;
+    use gsl_pointcloud::GeometryError;
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("none.safetensors");
-    assert!(matches!(Net::load(&missing), Err(WeightsError::Read { ref path, .. }) if *path == missing));
+    assert!(
+        matches!(Net::load(&missing), Err(GeometryError::WeightsRead { ref path, .. }) if *path == missing)
+    );
     // A file with the right metadata whose first tensor has the wrong size, then none at all.
     let write = |name: &str, tensors: Vec<(&str, Vec<f32>, Vec<usize>)>| {
         let data: Vec<(String, Vec<u8>, Vec<usize>)> = tensors
@@ -120,8 +122,11 @@ fn loading_bad_weights_is_an_error_naming_the_file() {
     };
     let wrong = write("wrong.safetensors", vec![("sa1.mlp_convs.0.weight", vec![0.0; 5], vec![5, 1])]);
     let err = Net::load(&wrong).unwrap_err();
-    assert!(matches!(err, WeightsError::Shape { ref name, .. } if name == "sa1.mlp_convs.0.weight"), "{err}");
+    assert!(
+        matches!(err, GeometryError::TensorShape { ref name, .. } if name == "sa1.mlp_convs.0.weight"),
+        "{err}"
+    );
     assert!(err.to_string().contains("wrong.safetensors"), "{err}");
     let empty = write("empty.safetensors", vec![]);
-    assert!(matches!(Net::load(&empty), Err(WeightsError::Missing { .. })));
+    assert!(matches!(Net::load(&empty), Err(GeometryError::MissingTensor { .. })));
 }
