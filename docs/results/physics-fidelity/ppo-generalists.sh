@@ -9,7 +9,9 @@
 #   SEEDS="0 2" bash ... 25 4 1 step & SEEDS=1 bash ... 25 4 1 step  # -> runs/physics-25x4x1-step/
 # The committed ppo-*/ folders are these runs' phases/eval/table.csv and generalist metrics.csv.
 # ppo-10x1x25/ and ppo-25x1x25/ were made by an equivalent script in /tmp (same config, seeds and
-# stopping rule); ppo-10x4x1/ by this one (`bash ... 10 4 1`, 2026-12-18, about 9 min a seed).
+# stopping rule); ppo-10x4x1/ by this one (`bash ... 10 4 1`, 2026-12-18, about 9 min a seed);
+# ppo-25x4x1-step/ by this one too (`SEEDS="0 2" ... 25 4 1 step` beside `SEEDS=1 ...`, 2026-12-21,
+# binary d3b515e, about 20 min a seed with both invocations and a niced pipeline on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 substeps=$1 solver=$2 pgs=$3 rate=${4:-}
