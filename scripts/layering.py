@@ -47,8 +47,14 @@ def code(path):
     text = re.sub(r"'(?:\\.|[^'\\])'", "' '", text)  # char literals, '"' among them
     text = re.sub(r'r#*"(?:.|\n)*?"#*', '""', text)
     text = re.sub(r'"(?:\\.|[^"\\])*"', '""', text)
-    tests = re.search(r"#\[cfg\(test\)\]\s*(pub\s+)?mod\s+\w+\s*\{", text)
-    return text[: tests.start()] if tests else text
+    # Test modules, wherever they stand: from `#[cfg(test)] mod x {` to its matching brace.
+    while tests := re.search(r"#\[cfg\(test\)\]\s*(pub\s+)?mod\s+\w+\s*\{", text):
+        depth, end = 1, tests.end()
+        while depth and end < len(text):
+            depth += {"{": 1, "}": -1}.get(text[end], 0)
+            end += 1
+        text = text[: tests.start()] + text[end:]
+    return text
 
 
 def expand(use):

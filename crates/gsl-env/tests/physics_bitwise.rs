@@ -15,9 +15,9 @@ use std::sync::Arc;
 /// FNV-1a over the bits of every observation and reward of scripted episodes on four faucets:
 /// contact-rich (the fingers close on the handle and turn it), so any change to the arm's
 /// dynamics shows within a few steps.
-fn trajectory_bits() -> u64 {
+fn trajectory_bits(task: TaskConfig) -> u64 {
     let suite = Arc::new(FaucetSuite::builtin(4, 0).unwrap());
-    let mut env = TurnFaucet::new(suite, TaskConfig::for_agent(AgentKind::Panda));
+    let mut env = TurnFaucet::new(suite, task);
     let mut bytes = Vec::new();
     let mut eat = |x: f32| bytes.extend_from_slice(&x.to_bits().to_le_bytes());
     for v in 0..4 {
@@ -37,6 +37,14 @@ const UPSTREAM_BITS: u64 = 0x8307_f98b_5ecf_c399;
 
 #[test]
 fn panda_trajectories_are_bitwise_upstream_rapiers() {
-    let bits = trajectory_bits();
+    let bits = trajectory_bits(TaskConfig::for_agent(AgentKind::Panda));
     assert_eq!(bits, UPSTREAM_BITS, "trajectory bits {bits:#018x} differ from upstream rapier3d 0.36.1's");
+}
+
+/// `[task] mass_matrix_per_step` is the one setting of our rapier that changes the dynamics:
+/// it must reach the solver (the bits move) and leave the default alone (the test above).
+#[test]
+fn the_per_step_mass_matrix_option_changes_the_trajectory() {
+    let task = TaskConfig { mass_matrix_per_step: true, ..TaskConfig::for_agent(AgentKind::Panda) };
+    assert_ne!(trajectory_bits(task), UPSTREAM_BITS, "mass_matrix_per_step did not reach rapier");
 }

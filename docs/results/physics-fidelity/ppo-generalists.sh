@@ -11,7 +11,8 @@
 # ppo-10x1x25/ and ppo-25x1x25/ were made by an equivalent script in /tmp (same config, seeds and
 # stopping rule); ppo-10x4x1/ by this one (`bash ... 10 4 1`, 2026-12-18, about 9 min a seed);
 # ppo-25x4x1-step/ by this one too (`SEEDS="0 2" ... 25 4 1 step` beside `SEEDS=1 ...`, 2026-12-21,
-# binary d3b515e, about 20 min a seed with both invocations and a niced pipeline on 2 cores).
+# binary d3b515e, 27-28 min a seed with generalist and evaluation, two seeds at a time beside a niced
+# pipeline on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 substeps=$1 solver=$2 pgs=$3 rate=${4:-}
@@ -24,9 +25,9 @@ out=runs/physics-${substeps}x${solver}x${pgs}${suffix}
 mkdir -p "$out"
 { cat examples/experiment-panda-20.toml
   printf '\n[task]\nsubsteps = %s\nsolver_iterations = %s\npgs_iterations = %s\nmass_matrix_per_step = %s\n' \
-    "$substeps" "$solver" "$pgs" "$per_step"; } > "$out/config.toml.new"
-# Two invocations sharing the folder write the same text: replace only when it differs.
-cmp -s "$out/config.toml.new" "$out/config.toml" 2>/dev/null && rm "$out/config.toml.new" || mv "$out/config.toml.new" "$out/config.toml"
+    "$substeps" "$solver" "$pgs" "$per_step"; } > "$out/config.toml.$$"
+# Two invocations sharing the folder write the same text; each renames its own copy into place.
+mv "$out/config.toml.$$" "$out/config.toml"
 gsl=${GSL:-target/release/gsl}
 for s in ${SEEDS:-0 1 2}; do
   d=$out/seed-$s

@@ -115,7 +115,7 @@ impl Run {
     }
 
     /// The oracle: the selected variations' generator families, merged or split to k groups.
-    pub(super) fn family_partition(
+    fn family_partition(
         &self,
         table: &EvalTable,
         selected: Vec<usize>,
@@ -158,7 +158,7 @@ impl Run {
     }
 
     /// Encoder features of some variations' surface point clouds.
-    pub(super) fn encode(&self, variations: &[usize]) -> Result<Vec<Vec<f64>>> {
+    fn encode(&self, variations: &[usize]) -> Result<Vec<Vec<f64>>> {
         let p = &self.cfg.partition;
         let objects: Vec<(String, Geometry)> = variations
             .iter()

@@ -24,7 +24,7 @@ struct Marker {
 }
 
 /// The marker's fingerprint of `config.toml`.
-pub(super) fn config_hash(text: &str) -> String {
+fn config_hash(text: &str) -> String {
     format!("{:016x}", gsl_seed::fingerprint(text.as_bytes()))
 }
 
@@ -152,11 +152,11 @@ impl Run {
         write_atomic(&self.phase_dir(phase).join(DONE_FILE), b"")
     }
 
-    pub(super) fn task_json(&self, phase: Phase, variations: &[usize]) -> serde_json::Value {
+    fn task_json(&self, phase: Phase, variations: &[usize]) -> serde_json::Value {
         serde_json::json!({"env": "faucet", "phase": phase.name(), "variations": variations})
     }
 
-    pub(super) fn venv(&self, variations: Vec<usize>, seed: u64) -> Result<VecEnv<TurnFaucet>> {
+    fn venv(&self, variations: Vec<usize>, seed: u64) -> Result<VecEnv<TurnFaucet>> {
         let envs = (0..self.cfg.ppo.num_envs)
             .map(|_| TurnFaucet::new(self.suite.clone(), self.cfg.task.clone()))
             .collect();
@@ -273,12 +273,7 @@ impl Run {
         gsl_seed::stream(self.cfg.seed, "eval")
     }
 
-    pub(super) fn eval_phase(
-        &self,
-        name: Phase,
-        policy: Phase,
-        cfg: &config::EvalConfig,
-    ) -> Result<EvalTable> {
+    fn eval_phase(&self, name: Phase, policy: Phase, cfg: &config::EvalConfig) -> Result<EvalTable> {
         let (episodes, mode) = (cfg.episodes, cfg.mode);
         let path = self.phase_dir(name).join(TABLE_FILE);
         if self.is_done(name) {
@@ -327,7 +322,7 @@ impl Run {
 
 /// A run's `[partition] features` file, read and matched to the suite before the first phase
 /// (not after hours of generalist): it exists, parses and has a row for every object.
-pub(super) fn check_feature_file(cfg: &RunConfig, suite: &FaucetSuite) -> Result<()> {
+fn check_feature_file(cfg: &RunConfig, suite: &FaucetSuite) -> Result<()> {
     if cfg.partition.features.as_os_str().is_empty() {
         return Ok(());
     }

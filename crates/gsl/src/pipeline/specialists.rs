@@ -66,12 +66,7 @@ impl Run {
     /// One specialist under its phase's lock, whoever trains it (the local executor's thread or
     /// a `gsl specialist` task): a second trainer of the same specialist fails at once instead
     /// of writing over the first.
-    pub(super) fn specialist(
-        &self,
-        index: usize,
-        group: Vec<usize>,
-        gen: &Agent,
-    ) -> Result<SpecialistRecord> {
+    fn specialist(&self, index: usize, group: Vec<usize>, gen: &Agent) -> Result<SpecialistRecord> {
         let phase = self.phase_dir(Phase::Specialist(index));
         std::fs::create_dir_all(&phase).with_context(|| format!("cannot create {}", phase.display()))?;
         let _lock = lock::DirLock::acquire(&phase, "a specialist")?;
@@ -94,7 +89,7 @@ impl Run {
 
     /// Trains phase `name` from `gen` on `train_on`, evaluates it on `eval_on` (both modes)
     /// and writes its `result.json`.
-    pub(super) fn train_and_evaluate(
+    fn train_and_evaluate(
         &self,
         name: Phase,
         index: usize,
