@@ -54,8 +54,9 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => run::experiment(args),
         Command::Specialist(args) => run::specialist(args),
-        Command::Report { dir } => gsl::report::write(dir)
-            .and_then(|_| Ok(gsl::outln!("wrote {}", dir.join("report.md").display())?)),
+        Command::Report { dir } => gsl::report::write(dir).and_then(|_| {
+            Ok(gsl::outln!("wrote {}", dir.join(gsl::pipeline::layout::REPORT_FILE).display())?)
+        }),
         Command::Partition(args) => partition::run(args),
         Command::Env(args) => env::run(args),
         Command::Features(args) => features::run(args),

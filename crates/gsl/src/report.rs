@@ -38,7 +38,7 @@ pub fn write(dir: &Path) -> Result<String> {
     if !episodes.is_empty() {
         md.push_str(&episodes_markdown(&episodes, view.cfg.eval.mode));
     }
-    write_atomic(&dir.join("report.md"), md.as_bytes())?;
+    write_atomic(&dir.join(layout::REPORT_FILE), md.as_bytes())?;
     Ok(md)
 }
 
@@ -76,8 +76,8 @@ fn episode_gifs(dir: &Path, view: &RunView) -> Result<Vec<GroupEpisodes>> {
             crate::video::write(&dir.join(&file), &frames, delay)?;
             Ok(Some(file))
         };
-        let generalist = gif(Phase::Generalist, format!("group-{g}-generalist.gif"))?;
-        let specialist = gif(Phase::Specialist(g), format!("group-{g}-specialist.gif"))?;
+        let generalist = gif(Phase::Generalist, layout::episode_gif(g, Phase::Generalist))?;
+        let specialist = gif(Phase::Specialist(g), layout::episode_gif(g, Phase::Specialist(g)))?;
         out.push(GroupEpisodes { group: g, faucet: var.id.clone(), generalist, specialist });
     }
     Ok(out)

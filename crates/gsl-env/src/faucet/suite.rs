@@ -214,9 +214,10 @@ impl FaucetSuite {
                 let m = meta.as_ref().and_then(|m| m.get(&id));
                 let (mut obj, report) = urdf::load_with(f, m)?;
                 // `gsl env export` writes about 2 KB; anything unreadable is no info.
-                let info: Option<FaucetInfo> = gsl_io::read_text_capped(&f.join("info.json"), 1 << 20)
-                    .ok()
-                    .and_then(|t| serde_json::from_str(&t).ok());
+                let info: Option<FaucetInfo> =
+                    gsl_io::read_text_capped(&f.join(super::urdf::INFO_FILE), 1 << 20)
+                        .ok()
+                        .and_then(|t| serde_json::from_str(&t).ok());
                 let (scale, scale_from) = match (m.and_then(|m| m.scale), &info) {
                     (Some(s), _) => (s, "metadata"),
                     (None, Some(_)) => (1.0, "gsl export"),

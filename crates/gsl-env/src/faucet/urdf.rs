@@ -18,6 +18,8 @@ pub const URDF_FILE: &str = "mobility.urdf";
 pub const CVX_URDF_FILE: &str = "mobility_cvx.urdf";
 pub const SEMANTICS_FILE: &str = "semantics.txt";
 pub const MESH_DIR: &str = "textured_objs";
+/// A generated faucet's parameters and family, beside its URDF (ours; PartNet has none).
+pub const INFO_FILE: &str = "info.json";
 
 #[derive(Debug, Error)]
 pub enum LoadError {

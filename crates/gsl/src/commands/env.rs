@@ -421,7 +421,7 @@ pub fn run(args: &EnvArgs) -> Result<()> {
                     .with_context(|| format!("cannot write under {}", out.display()))?;
                 if let Some(info) = &v.info {
                     crate::fsio::write_atomic(
-                        &folder.join("info.json"),
+                        &folder.join(urdf::INFO_FILE),
                         serde_json::to_string_pretty(info)?.as_bytes(),
                     )?;
                 }

@@ -1,6 +1,7 @@
 //! `gsl run`: the whole GSL-PCD pipeline in a run directory, resumable at any point.
 
 use crate::pipeline::config::{ExecutorKind, Preset, RunConfig};
+use crate::pipeline::layout;
 use crate::pipeline::lock::DirLock;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::{Run, RunSummary};
@@ -68,7 +69,7 @@ impl RunArgs {
                 Preset::Quick => "quick",
                 Preset::Paper => "paper",
             };
-            PathBuf::from("runs").join(format!("{prefix}{preset}"))
+            layout::default_run_dir(prefix, preset)
         })
     }
 }
@@ -99,7 +100,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             "run directory {} ({:.0} s); report in {}",
             dir.display(),
             t0.elapsed().as_secs_f64(),
-            dir.join("report.md").display()
+            dir.join(layout::REPORT_FILE).display()
         )?;
     }
     Ok(())
@@ -184,9 +185,9 @@ pub struct ExperimentArgs {
 pub fn experiment(args: &ExperimentArgs) -> Result<()> {
     if let Some(results) = &args.tables_from {
         let (res, md) = crate::pipeline::experiment::write_tables(results, results)?;
-        crate::report::plots::experiment_plot(&results.join("experiment.png"), &res)?;
+        crate::report::plots::experiment_plot(&results.join(layout::EXPERIMENT_PNG), &res)?;
         if args.run.json {
-            out!("{}", std::fs::read_to_string(results.join("experiment.json"))?)?;
+            out!("{}", std::fs::read_to_string(results.join(layout::EXPERIMENT_JSON))?)?;
         } else {
             out!("{md}")?;
         }
@@ -211,9 +212,9 @@ pub fn experiment(args: &ExperimentArgs) -> Result<()> {
             args.executor,
         )
     })?;
-    crate::report::plots::experiment_plot(&dir.join("experiment.png"), &res)?;
+    crate::report::plots::experiment_plot(&dir.join(layout::EXPERIMENT_PNG), &res)?;
     if args.json {
-        out!("{}", std::fs::read_to_string(dir.join("experiment.json"))?)?;
+        out!("{}", std::fs::read_to_string(dir.join(layout::EXPERIMENT_JSON))?)?;
     } else {
         out!("{md}")?;
         outln!("\nexperiment directory {} ({:.0} s)", dir.display(), t0.elapsed().as_secs_f64())?;

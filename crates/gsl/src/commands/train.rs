@@ -4,7 +4,7 @@
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
 use crate::pipeline::config::{layered, legacy_task_agent, merge_toml, parse_toml, read_toml};
-use crate::pipeline::layout::CONFIG_FILE;
+use crate::pipeline::layout::{self, CONFIG_FILE};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
 use gsl_env::faucet::SuiteVersion;
@@ -267,7 +267,7 @@ pub fn load_faucet_policy(
         bail!("{}: a Pendulum policy, not a faucet policy", checkpoint.display());
     }
     let config_path = checkpoint.join(CONFIG_FILE);
-    let run_config = checkpoint.join("../..").join(CONFIG_FILE);
+    let run_config = layout::run_dir_of_phase(checkpoint).join(CONFIG_FILE);
     let cfg = match (std::fs::read_to_string(&config_path), std::fs::read_to_string(&run_config)) {
         (Ok(t), _) => {
             TrainConfig::parse_saved(&t).with_context(|| format!("{}: unreadable", config_path.display()))?
@@ -296,7 +296,7 @@ pub fn load_faucet_policy(
 /// The suite version a checkpoint was trained on: its run directory's `[suite] version`, or
 /// what `gsl train` recorded (a record without one was made on version 1).
 pub fn checkpoint_suite_version(checkpoint: &Path) -> Result<SuiteVersion> {
-    let run_config = checkpoint.join("../..").join(CONFIG_FILE);
+    let run_config = layout::run_dir_of_phase(checkpoint).join(CONFIG_FILE);
     if !checkpoint.join(CONFIG_FILE).exists() {
         if let Ok(t) = std::fs::read_to_string(&run_config) {
             let run = crate::pipeline::config::RunConfig::parse_saved(&t)

@@ -12,6 +12,9 @@
 //!   specialist-K/, continued/: result.json
 //!   demos/: demos.safetensors, demos.json
 //! DIR/.lock                  held while a process works here (LOCK_FILE)
+//! DIR/report.md              `gsl report`'s page, its plots and episode GIFs beside it
+//! DIR/phases/slurm.json      the Slurm executor's submitted jobs (SLURM_STATE_FILE)
+//! DIR/phases/specialist-K/slurm-JOB_K.out   a Slurm task's log
 //! ```
 //!
 //! A training folder (a phase above, or `gsl train --out DIR`): the checkpoint (`gsl_rl`'s
@@ -24,7 +27,11 @@
 //! DIR/seeds/seed-S/arms/     each arm's specialists and fine-tune, as run directories
 //! DIR/results/<arm>/seed-S.json   one arm's record for seed S (generalist/: the shared run's)
 //! DIR/<any>/wall-seconds     wall time spent in that folder, summed over resumes
+//! DIR/experiment.json, .md, .png   the tables (also written beside `--tables-from` records)
 //! ```
+//!
+//! Without `--run-dir`, `gsl run` uses `runs/<preset>` and `gsl experiment`
+//! `runs/experiment-<preset>` ([`default_run_dir`]).
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -50,6 +57,45 @@ pub const FEATURES_NPY: &str = "features.npy";
 pub const METRICS_FILE: &str = "metrics.csv";
 /// TensorBoard event files, in every training folder.
 pub const TB_DIR: &str = "tb";
+
+/// `gsl report`'s page, in the run directory.
+pub const REPORT_FILE: &str = "report.md";
+/// The report's plots, in the run directory beside `report.md`.
+pub const LEARNING_CURVES_PNG: &str = "learning_curves.png";
+pub const SUCCESS_PER_VARIATION_PNG: &str = "success_per_variation.png";
+pub const FEATURE_PLANE_PNG: &str = "feature_plane.png";
+pub const GROUPS_GALLERY_PNG: &str = "groups_gallery.png";
+pub const GROUPS_FAUCETS_PNG: &str = "groups_faucets.png";
+
+/// The report's episode of group `g` by `phase`'s policy (beside `report.md`).
+pub fn episode_gif(g: usize, phase: Phase) -> String {
+    let who = if phase == Phase::Generalist { "generalist".to_string() } else { "specialist".to_string() };
+    format!("group-{g}-{who}.gif")
+}
+
+/// The Slurm executor's state, under `phases/`.
+pub const SLURM_STATE_FILE: &str = "slurm.json";
+
+/// Slurm's log of array task `index` of job `job`, in that specialist's phase folder.
+pub fn slurm_log(phase_dir: &Path, job: &str, index: usize) -> PathBuf {
+    phase_dir.join(format!("slurm-{job}_{index}.out"))
+}
+
+/// Where runs go without `--run-dir`: `runs/<prefix><preset>`.
+pub fn default_run_dir(prefix: &str, preset: &str) -> PathBuf {
+    PathBuf::from("runs").join(format!("{prefix}{preset}"))
+}
+
+/// The run directory a phase's training folder belongs to (`DIR/phases/<phase>` → `DIR`), as
+/// a path that exists only if the folder is one.
+pub fn run_dir_of_phase(phase_dir: &Path) -> PathBuf {
+    phase_dir.join("..").join("..")
+}
+
+/// An experiment's tables, in its directory (or beside the records `--tables-from` reads).
+pub const EXPERIMENT_JSON: &str = "experiment.json";
+pub const EXPERIMENT_MD: &str = "experiment.md";
+pub const EXPERIMENT_PNG: &str = "experiment.png";
 
 /// An experiment's records, one folder per arm.
 pub const RESULTS_DIR: &str = "results";

@@ -17,8 +17,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-pub const STATE_FILE: &str = "slurm.json";
-
 /// How long a submitted job may stay unknown to both squeue and sacct (accounting lags a fresh
 /// submission) before it counts as lost.
 const UNKNOWN_GRACE: Duration = Duration::from_secs(60);
@@ -128,7 +126,7 @@ fn query(job: &str) -> Result<BTreeMap<usize, TaskState>> {
 }
 
 fn log_path(run: &SpecialistArray, index: usize, job: &str) -> PathBuf {
-    run.phase_dir(index).join(format!("slurm-{job}_{index}.out"))
+    layout::slurm_log(&run.phase_dir(index), job, index)
 }
 
 fn submit(run: &SpecialistArray, indices: &[usize]) -> Result<String> {
@@ -207,7 +205,7 @@ fn save_state(path: &Path, state: &SlurmState) -> Result<()> {
 /// Trains the specialists `indices` on Slurm and returns when each has its DONE marker.
 pub fn run_specialists(run: &SpecialistArray, indices: &[usize]) -> Result<()> {
     let cfg = run.cfg;
-    let state_path = layout::phases_dir(run.run_dir).join(STATE_FILE);
+    let state_path = layout::phases_dir(run.run_dir).join(layout::SLURM_STATE_FILE);
     let mut state: SlurmState = match std::fs::read_to_string(&state_path) {
         Ok(t) => serde_json::from_str(&t).with_context(|| format!("{}: unreadable", state_path.display()))?,
         Err(_) => SlurmState::default(),

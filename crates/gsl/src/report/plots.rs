@@ -2,6 +2,7 @@
 //! registered with plotters' ab_glyph renderer) so text draws on a machine without fontconfig.
 
 use super::view::RunView;
+use crate::pipeline::layout;
 use crate::training::curve;
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
@@ -44,19 +45,19 @@ pub fn draw_all(dir: &Path, view: &RunView) -> Result<Vec<(String, String)>> {
         }
         Ok(())
     };
-    put("Learning curves (training success rate)", "learning_curves.png", &|p| {
+    put("Learning curves (training success rate)", layout::LEARNING_CURVES_PNG, &|p| {
         learning_curves(p, dir, view)
     })?;
-    put("Success per variation, before and after fine-tuning", "success_per_variation.png", &|p| {
+    put("Success per variation, before and after fine-tuning", layout::SUCCESS_PER_VARIATION_PNG, &|p| {
         success_per_variation(p, view)
     })?;
-    put("Feature plane of the selected variations, by group", "feature_plane.png", &|p| {
+    put("Feature plane of the selected variations, by group", layout::FEATURE_PLANE_PNG, &|p| {
         feature_plane(p, view)
     })?;
-    put("Faucets of each group (surface point clouds, front view)", "groups_gallery.png", &|p| {
+    put("Faucets of each group (surface point clouds, front view)", layout::GROUPS_GALLERY_PNG, &|p| {
         gallery(p, view)
     })?;
-    put("Faucets of each group, with the robot", "groups_faucets.png", &|p| faucet_gallery(p, view))?;
+    put("Faucets of each group, with the robot", layout::GROUPS_FAUCETS_PNG, &|p| faucet_gallery(p, view))?;
     Ok(out)
 }
 

@@ -5,7 +5,7 @@ use super::markdown::markdown;
 use super::records::*;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, RunConfig};
-use crate::pipeline::layout::{is_experiment_record, GENERALIST_RECORDS};
+use crate::pipeline::layout::{self, is_experiment_record, GENERALIST_RECORDS};
 use crate::pipeline::stats::{bootstrap, paired, pearson, spearman, Cell, Interval, Statistic, RESAMPLES};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -58,8 +58,8 @@ pub fn write_tables(results: &Path, out: &Path) -> Result<(ExperimentResults, St
     let (cfg, gens, records) = read_results(results)?;
     let res = summarise(&cfg, gens, records);
     let md = markdown(&cfg, &res);
-    write_json(&out.join("experiment.json"), &res)?;
-    write_atomic(&out.join("experiment.md"), md.as_bytes())?;
+    write_json(&out.join(layout::EXPERIMENT_JSON), &res)?;
+    write_atomic(&out.join(layout::EXPERIMENT_MD), md.as_bytes())?;
     Ok((res, md))
 }
 
