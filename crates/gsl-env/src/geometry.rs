@@ -5,20 +5,11 @@ use rapier3d::math::Vector;
 use std::f32::consts::TAU;
 use std::fmt::Write;
 
-/// What is wrong with an OBJ file's text.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ObjError {
-    /// A vertex or face line that cannot be read (`line` is 1-based).
-    #[error("line {line}: {message}")]
-    Line { line: usize, message: String },
-    #[error("no faces")]
-    NoFaces,
-}
+use crate::Error;
 
-impl ObjError {
-    fn at(line: usize, message: String) -> ObjError {
-        ObjError::Line { line, message }
-    }
+/// An OBJ line that cannot be read (`line` is 1-based).
+fn obj_line(line: usize, message: String) -> Error {
+    Error::ObjLine { line, message }
 }
 
 /// A triangle mesh in a link's frame.
@@ -152,7 +143,7 @@ impl TriMesh {
     /// Hand-written rather than tobj so that an error names the line and the vertex at fault.
     /// Parses OBJ text (vertices and faces; polygons are fanned into triangles; normals,
     /// texture coordinates and materials ignored). Checks indices and finiteness.
-    pub fn from_obj(text: &str) -> Result<TriMesh, ObjError> {
+    pub fn from_obj(text: &str) -> Result<TriMesh, Error> {
         let (mesh, _) = parse_obj(text)?;
         Ok(mesh)
     }
@@ -160,7 +151,7 @@ impl TriMesh {
     /// The OBJ's parts (`o` and `g` sections with faces), each with just the vertices its faces
     /// use: how convex-decomposed files (PartNet-Mobility's `mobility_cvx.urdf` meshes) keep one
     /// convex piece per part.
-    pub fn obj_parts(text: &str) -> Result<Vec<TriMesh>, ObjError> {
+    pub fn obj_parts(text: &str) -> Result<Vec<TriMesh>, Error> {
         let (mesh, starts) = parse_obj(text)?;
         let mut parts = Vec::new();
         for (k, &start) in starts.iter().enumerate() {
@@ -188,7 +179,7 @@ impl TriMesh {
 /// The whole mesh, and the first triangle of each `o`/`g` section (the first section starts
 /// at 0). Face indices are resolved as OBJ defines them: 1-based, negative ones counting back
 /// from the last vertex read so far.
-fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
+fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), Error> {
     let mut mesh = TriMesh::default();
     let mut starts = vec![0];
     for (lineno, line) in text.lines().enumerate() {
@@ -198,14 +189,14 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
             Some("v") => {
                 let xyz: Vec<f32> =
                     parts.take(3).map(|p| p.parse::<f32>()).collect::<Result<_, _>>().map_err(|_| {
-                        ObjError::at(lineno, format!("vertex coordinates are not numbers: '{line}'"))
+                        obj_line(lineno, format!("vertex coordinates are not numbers: '{line}'"))
                     })?;
                 if xyz.len() != 3 {
-                    return Err(ObjError::at(lineno, format!("vertex needs 3 coordinates: '{line}'")));
+                    return Err(obj_line(lineno, format!("vertex needs 3 coordinates: '{line}'")));
                 }
                 if xyz.iter().any(|v| !v.is_finite()) {
                     let vertex = mesh.vertices.len() + 1;
-                    return Err(ObjError::at(lineno, format!("vertex {vertex} is not finite: '{line}'")));
+                    return Err(obj_line(lineno, format!("vertex {vertex} is not finite: '{line}'")));
                 }
                 mesh.vertices.push([xyz[0], xyz[1], xyz[2]]);
             }
@@ -214,11 +205,11 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
                 let resolved: Vec<u32> = parts
                     .map(|p| {
                         let i = p.split('/').next().unwrap_or("").parse::<i64>().map_err(|_| {
-                            ObjError::at(lineno, format!("face indices are not integers: '{line}'"))
+                            obj_line(lineno, format!("face indices are not integers: '{line}'"))
                         })?;
                         let r = if i < 0 { n + i } else { i - 1 };
                         if i == 0 || r < 0 || r >= n {
-                            Err(ObjError::at(
+                            Err(obj_line(
                                 lineno,
                                 format!("face index {i} out of range ({n} vertices read so far)"),
                             ))
@@ -228,7 +219,7 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
                     })
                     .collect::<Result<_, _>>()?;
                 if resolved.len() < 3 {
-                    return Err(ObjError::at(lineno, "a face needs at least 3 vertices".into()));
+                    return Err(obj_line(lineno, "a face needs at least 3 vertices".into()));
                 }
                 for k in 1..resolved.len() - 1 {
                     mesh.triangles.push([resolved[0], resolved[k], resolved[k + 1]]);
@@ -241,7 +232,7 @@ fn parse_obj(text: &str) -> Result<(TriMesh, Vec<usize>), ObjError> {
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(ObjError::NoFaces);
+        return Err(Error::ObjNoFaces);
     }
     Ok((mesh, starts))
 }

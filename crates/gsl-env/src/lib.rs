@@ -5,6 +5,7 @@
 //! * [`faucet`]: the TurnFaucet suite on rapier3d (procedural faucets, URDF + OBJ, expert).
 //! * [`pendulum`]: Gymnasium's Pendulum-v1, for checking PPO against peers.
 
+pub mod error;
 pub mod faucet;
 pub mod geometry;
 pub mod panda;
@@ -14,5 +15,6 @@ pub mod urdf_xml;
 
 // The interface lives in `gsl-env-api` (learners depend on it alone); its paths stay reachable
 // from here.
+pub use error::Error;
 pub use gsl_env_api::{env, vec_env};
 pub use gsl_env_api::{Env, EnvError, EpisodeStats, Step, StepInfo, VecEnv, VecStep};

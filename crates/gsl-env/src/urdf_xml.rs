@@ -8,19 +8,12 @@
 //! what the format requires (a link's name, a joint's parent) is an error naming the element and
 //! its line.
 
+use crate::Error;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
-use thiserror::Error;
 
 /// Deepest element nesting accepted (URDF needs five).
 pub const MAX_DEPTH: usize = 64;
-
-#[derive(Debug, Error, PartialEq)]
-#[error("line {line}: {message}")]
-pub struct UrdfError {
-    pub line: usize,
-    pub message: String,
-}
 
 /// A pose as URDF writes it: translation, then roll-pitch-yaw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -113,7 +106,7 @@ enum Open {
 }
 
 /// Reads a URDF document.
-pub fn read(text: &str) -> Result<Robot, UrdfError> {
+pub fn read(text: &str) -> Result<Robot, Error> {
     let line_of = |pos: u64| {
         text.as_bytes()[..(pos as usize).min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
     };
@@ -128,11 +121,11 @@ pub fn read(text: &str) -> Result<Robot, UrdfError> {
     let mut inertial: Option<Inertial> = None;
     loop {
         let pos = reader.buffer_position();
-        let event = reader.read_event().map_err(|e| UrdfError {
+        let event = reader.read_event().map_err(|e| Error::Xml {
             line: line_of(reader.error_position()),
             message: format!("not well-formed XML: {e}"),
         })?;
-        let err = |message: String| UrdfError { line: line_of(pos), message };
+        let err = |message: String| Error::Xml { line: line_of(pos), message };
         let (start, empty) = match &event {
             Event::Start(e) => (Some(e.clone()), false),
             Event::Empty(e) => (Some(e.clone()), true),
@@ -293,7 +286,7 @@ pub fn read(text: &str) -> Result<Robot, UrdfError> {
                 if let Some(Open::Joint(j, line)) = open.take() {
                     for (what, v) in [("parent", &j.parent), ("child", &j.child)] {
                         if v.is_empty() {
-                            return Err(UrdfError {
+                            return Err(Error::Xml {
                                 line,
                                 message: format!("joint '{}' has no <{what} link=...>", j.name),
                             });
@@ -322,7 +315,7 @@ pub fn read(text: &str) -> Result<Robot, UrdfError> {
         }
     }
     if !seen_robot {
-        return Err(UrdfError { line: 1, message: "no <robot> element".into() });
+        return Err(Error::Xml { line: 1, message: "no <robot> element".into() });
     }
     Ok(robot)
 }
@@ -335,10 +328,10 @@ struct Attrs<'a, 'r> {
 }
 
 impl Attrs<'_, '_> {
-    fn err(&self, message: String) -> UrdfError {
-        UrdfError { line: self.line, message }
+    fn err(&self, message: String) -> Error {
+        Error::Xml { line: self.line, message }
     }
-    fn get(&self, key: &str) -> Result<Option<String>, UrdfError> {
+    fn get(&self, key: &str) -> Result<Option<String>, Error> {
         for a in self.e.attributes() {
             let a = a.map_err(|e| self.err(format!("bad attribute: {e}")))?;
             if a.key.local_name().as_ref() == key.as_bytes() {
@@ -350,10 +343,10 @@ impl Attrs<'_, '_> {
         }
         Ok(None)
     }
-    fn required(&self, key: &str, element: &str) -> Result<String, UrdfError> {
+    fn required(&self, key: &str, element: &str) -> Result<String, Error> {
         self.get(key)?.ok_or_else(|| self.err(format!("<{element}> needs a '{key}' attribute")))
     }
-    fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>, UrdfError> {
+    fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>, Error> {
         let Some(v) = self.get(key)? else { return Ok(None) };
         v.split_whitespace()
             .map(|s| match s.parse::<f64>() {
@@ -363,27 +356,27 @@ impl Attrs<'_, '_> {
             .collect::<Result<Vec<_>, _>>()
             .map(Some)
     }
-    fn f64(&self, key: &str) -> Result<Option<f64>, UrdfError> {
+    fn f64(&self, key: &str) -> Result<Option<f64>, Error> {
         match self.numbers(key)? {
             None => Ok(None),
             Some(v) if v.len() == 1 => Ok(Some(v[0])),
             Some(v) => Err(self.err(format!("attribute '{key}' has {} numbers, expected 1", v.len()))),
         }
     }
-    fn required_f64(&self, key: &str, element: &str) -> Result<f64, UrdfError> {
+    fn required_f64(&self, key: &str, element: &str) -> Result<f64, Error> {
         self.f64(key)?.ok_or_else(|| self.err(format!("<{element}> needs a '{key}' attribute")))
     }
-    fn vec3(&self, key: &str) -> Result<Option<[f64; 3]>, UrdfError> {
+    fn vec3(&self, key: &str) -> Result<Option<[f64; 3]>, Error> {
         match self.numbers(key)? {
             None => Ok(None),
             Some(v) if v.len() == 3 => Ok(Some([v[0], v[1], v[2]])),
             Some(v) => Err(self.err(format!("attribute '{key}' has {} numbers, expected 3", v.len()))),
         }
     }
-    fn required_vec3(&self, key: &str, element: &str) -> Result<[f64; 3], UrdfError> {
+    fn required_vec3(&self, key: &str, element: &str) -> Result<[f64; 3], Error> {
         self.vec3(key)?.ok_or_else(|| self.err(format!("<{element}> needs a '{key}' attribute")))
     }
-    fn pose(&self) -> Result<Pose, UrdfError> {
+    fn pose(&self) -> Result<Pose, Error> {
         Ok(Pose { xyz: self.vec3("xyz")?.unwrap_or_default(), rpy: self.vec3("rpy")?.unwrap_or_default() })
     }
 }
@@ -391,6 +384,26 @@ impl Attrs<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An error's line and message, which must be the XML reader's.
+    #[derive(Debug)]
+    struct Xml {
+        line: usize,
+        message: String,
+    }
+
+    impl std::fmt::Display for Xml {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "line {}: {}", self.line, self.message)
+        }
+    }
+
+    fn xml(e: Error) -> Xml {
+        match e {
+            Error::Xml { line, message } => Xml { line, message },
+            other => panic!("not an XML error: {other}"),
+        }
+    }
 
     #[test]
     fn reads_partnet_mobility_style_joints() {
@@ -433,22 +446,25 @@ mod tests {
 
     #[test]
     fn errors_name_the_element_and_line() {
-        let e = read("<robot>\n<link/>\n</robot>").unwrap_err();
+        let e = read("<robot>\n<link/>\n</robot>").map_err(xml).unwrap_err();
         assert_eq!(e.line, 2);
         assert!(e.message.contains("'name'"), "{e}");
         let e = read("<robot><link name=\"a\"><visual><origin xyz=\"nan 0 0\"/></visual></link></robot>")
+            .map_err(xml)
             .unwrap_err();
         assert!(e.message.contains("not a finite number"), "{e}");
         let e = read("<robot>\n<joint name=\"j\" type=\"revolute\">\n<parent link=\"a\"/>\n</joint></robot>")
+            .map_err(xml)
             .unwrap_err();
         assert!(e.message.contains("no <child"), "{e}");
         assert_eq!(e.line, 2);
-        let e = read("<robot><joint name=\"j\" type=\"hinge\"/></robot>").unwrap_err();
+        let e = read("<robot><joint name=\"j\" type=\"hinge\"/></robot>").map_err(xml).unwrap_err();
         assert!(e.message.contains("unknown type 'hinge'"), "{e}");
         assert!(read("<notrobot/>").is_err());
-        let e = read("<robot><link name=\"a\">").unwrap_err();
+        let e = read("<robot><link name=\"a\">").map_err(xml).unwrap_err();
         assert!(e.message.contains("unclosed <link>"), "{e}");
         let e = read("<robot><link name=\"a\"><inertial><mass value=\"-2\"/></inertial></link></robot>")
+            .map_err(xml)
             .unwrap_err();
         assert!(e.message.contains("mass") && e.message.contains("-2"), "{e}");
         assert!(
@@ -460,7 +476,7 @@ mod tests {
     fn deep_nesting_is_an_error_not_a_stack_overflow() {
         let depth = 30_000;
         let text = format!("<robot>{}{}</robot>", "<x>".repeat(depth), "</x>".repeat(depth));
-        let e = read(&text).unwrap_err();
+        let e = read(&text).map_err(xml).unwrap_err();
         assert!(e.message.contains("nested deeper"), "{e}");
     }
 }

@@ -2,8 +2,9 @@ use gsl_env::faucet::expert::Expert;
 use gsl_env::faucet::generator::{generate, suite_families, Family};
 use gsl_env::faucet::sim::{EffectorParams, ObjectPlan, Scene};
 use gsl_env::faucet::task::AgentKind;
-use gsl_env::faucet::urdf::{self, LoadError};
+use gsl_env::faucet::urdf;
 use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::Error;
 use gsl_env::{Env, EnvError};
 use rapier3d::math::{Pose, Vector};
 use std::path::Path;
@@ -313,7 +314,7 @@ fn malformed_objects_are_named_errors() {
     for (text, obj, needle) in cases {
         let _ = std::fs::remove_dir_all(dir.path().join("thing"));
         let d = write_object(dir.path(), &text, obj);
-        let err: LoadError = urdf::load(&d).unwrap_err();
+        let err: Error = urdf::load(&d).unwrap_err();
         assert!(err.to_string().contains(needle), "expected {needle:?} in {err}");
         assert!(err.to_string().contains("mobility.urdf"), "error should name the file: {err}");
     }
@@ -321,10 +322,10 @@ fn malformed_objects_are_named_errors() {
 
 #[test]
 fn obj_errors_are_typed_with_the_line() {
-    use gsl_env::faucet::{ObjError, TriMesh};
+    use gsl_env::faucet::TriMesh;
     let err = TriMesh::from_obj("v 0 0 0\nv 1 0 0\n\nf 1 2 9\n").unwrap_err();
-    assert!(matches!(err, ObjError::Line { line: 4, .. }), "{err}");
-    assert_eq!(TriMesh::obj_parts("v 0 0 0\n# no faces\n").unwrap_err(), ObjError::NoFaces);
+    assert!(matches!(err, Error::ObjLine { line: 4, .. }), "{err}");
+    assert!(matches!(TriMesh::obj_parts("v 0 0 0\n# no faces\n").unwrap_err(), Error::ObjNoFaces));
     assert_eq!(TriMesh::from_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap().triangles.len(), 1);
 }
 

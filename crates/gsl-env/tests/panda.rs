@@ -4,7 +4,7 @@
 
 use gsl_env::faucet::expert::{Expert, STYLES};
 use gsl_env::faucet::task::{AgentKind, ObsMode};
-use gsl_env::faucet::{FaucetSuite, TaskConfig, TaskError, TurnFaucet};
+use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
 use gsl_env::panda::{Controller, PandaModel, ARM_DOF};
 use gsl_env::{Env, EnvError};
 use std::sync::{Arc, OnceLock};
@@ -189,7 +189,7 @@ fn bad_actions_and_settings_are_errors_naming_what_is_wrong() {
     let bad = TaskConfig { substeps: 0, ..panda() };
     // Typed: the key and its value, for a caller to act on.
     assert!(
-        matches!(bad.validate(), Err(TaskError::Value { key: "substeps", ref value, .. }) if value == "0"),
+        matches!(bad.validate(), Err(gsl_env::Error::Value { key: "substeps", ref value, .. }) if value == "0"),
         "{:?}",
         bad.validate()
     );

@@ -79,10 +79,7 @@ fn metadata_overrides_scale_offset_and_semantics() {
 
     std::fs::write(&meta, r#"{"9999": {}}"#).unwrap();
     let err = FaucetSuite::from_dir_with(&fixture(), Some(&meta)).err().unwrap();
-    assert!(
-        matches!(&err, gsl_env::faucet::SuiteError::Folder { path, .. } if *path == fixture()),
-        "{err:?}"
-    );
+    assert!(matches!(&err, gsl_env::Error::Folder { path, .. } if *path == fixture()), "{err:?}");
     let err = err.to_string();
     assert!(err.contains("9999") && err.contains("no folder"), "{err}");
     std::fs::write(&meta, "[1, 2]").unwrap();

@@ -4,7 +4,8 @@
 use gsl_env::faucet::curated::V2_CANDIDATES;
 use gsl_env::faucet::expert::plain_successes;
 use gsl_env::faucet::generator::{generate, generate_v2_candidate, suite_families, V2_SIZE};
-use gsl_env::faucet::{urdf, FaucetSuite, SuiteError, SuiteVersion, TaskConfig, TurnFaucet, Variation};
+use gsl_env::faucet::{urdf, FaucetSuite, SuiteVersion, TaskConfig, TurnFaucet, Variation};
+use gsl_env::Error;
 use std::sync::Arc;
 
 #[test]
@@ -45,7 +46,7 @@ fn candidate_0_is_version_1s_draw_rescaled() {
 fn version_2_exists_only_where_it_was_curated() {
     for (count, seed) in [(61, 0), (20, 1)] {
         let e = FaucetSuite::procedural(SuiteVersion::V2, count, seed).err().expect("refused");
-        assert!(matches!(e, SuiteError::NotCurated { .. }), "{e}");
+        assert!(matches!(e, Error::NotCurated { .. }), "{e}");
         assert!(e.to_string().contains("version 1"), "{e}");
     }
     assert!(FaucetSuite::procedural(SuiteVersion::V1, 61, 1).is_ok());

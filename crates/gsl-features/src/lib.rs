@@ -16,7 +16,7 @@ pub enum FeatureError {
     #[error("{}: no objects (URDF folders, .obj/.ply/.stl meshes or .npy/.xyz/.ply clouds)", .0.display())]
     NoObjects(PathBuf),
     #[error(transparent)]
-    Object(#[from] gsl_env::faucet::urdf::LoadError),
+    Object(#[from] gsl_env::Error),
     #[error(transparent)]
     Geometry(#[from] GeometryError),
     #[error("unknown encoder '{0}' (valid: pointnet2, shape-hist)")]

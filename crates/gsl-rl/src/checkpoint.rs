@@ -5,6 +5,7 @@
 //! bookkeeping, written after; loading never depends on it.
 
 use crate::agent::Agent;
+use crate::error::Error;
 use crate::normalizer::RunningNorm;
 use crate::ppo::{Ppo, PpoConfig};
 use gsl_nn::Adam;
@@ -12,7 +13,7 @@ use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub const TENSORS_FILE: &str = "checkpoint.safetensors";
 /// The checkpoint before the newest one, kept so a damaged newest file is not the end.
@@ -21,20 +22,6 @@ pub const SIDECAR_FILE: &str = "checkpoint.json";
 const FORMAT: &str = "gsl-ppo-3";
 /// The format before the checksum covered the bookkeeping too: read with its tensors-only check.
 const FORMAT_TENSORS_ONLY_CRC: &str = "gsl-ppo-2";
-
-#[derive(Debug, thiserror::Error)]
-pub enum CheckpointError {
-    #[error("{path}: no checkpoint here ({error})")]
-    Missing { path: PathBuf, error: std::io::Error },
-    #[error("{path}: corrupt checkpoint: {message}")]
-    Corrupt { path: PathBuf, message: String },
-    #[error("{path}: tensor '{name}' has shape {got:?}, expected {expected:?}")]
-    Shape { path: PathBuf, name: String, got: Vec<usize>, expected: Vec<usize> },
-    #[error("{path}: checkpoint is for observations of size {ckpt_obs} and actions of size {ckpt_act}, but the environment has {env_obs} and {env_act}")]
-    Dims { path: PathBuf, ckpt_obs: usize, ckpt_act: usize, env_obs: usize, env_act: usize },
-    #[error("cannot write {path}: {error}")]
-    Write { path: PathBuf, error: std::io::Error },
-}
 
 /// What the JSON sidecar holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,8 +73,8 @@ pub fn has_checkpoint(dir: &Path) -> bool {
     dir.join(TENSORS_FILE).exists() || dir.join(PREVIOUS_FILE).exists()
 }
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
-    gsl_io::write_atomic(path, bytes).map_err(|error| CheckpointError::Write { path: path.to_owned(), error })
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    gsl_io::write_atomic(path, bytes).map_err(|error| Error::Write { path: path.to_owned(), error })
 }
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {
@@ -99,9 +86,8 @@ fn f64_bytes(v: &[f64]) -> Vec<u8> {
 
 impl Ppo {
     /// Writes `dir/checkpoint.safetensors` and `dir/checkpoint.json`.
-    pub fn save(&self, dir: &Path, task: serde_json::Value) -> Result<(), CheckpointError> {
-        std::fs::create_dir_all(dir)
-            .map_err(|error| CheckpointError::Write { path: dir.to_owned(), error })?;
+    pub fn save(&self, dir: &Path, task: serde_json::Value) -> Result<(), Error> {
+        std::fs::create_dir_all(dir).map_err(|error| Error::Write { path: dir.to_owned(), error })?;
         let n = &self.agent.obs_norm;
         let tensors: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
             ("params", Dtype::F32, vec![self.agent.params.len()], f32_bytes(&self.agent.params)),
@@ -140,11 +126,11 @@ impl Ppo {
         let meta: HashMap<String, String> = [("gsl".to_string(), json.clone())].into();
         let path = dir.join(TENSORS_FILE);
         let bytes = safetensors::serialize(views, &Some(meta))
-            .map_err(|e| CheckpointError::Corrupt { path: path.clone(), message: e.to_string() })?;
+            .map_err(|e| Error::Corrupt { path: path.clone(), message: e.to_string() })?;
         // The newest is copied to the previous one (a copy, not a second name: damage to one
         // must not reach the other), then replaced: a kill at any point leaves whole files.
         if path.exists() {
-            let err = |error| CheckpointError::Write { path: dir.join(PREVIOUS_FILE), error };
+            let err = |error| Error::Write { path: dir.join(PREVIOUS_FILE), error };
             let copy = dir.join(format!(".{PREVIOUS_FILE}.{}.tmp", std::process::id()));
             std::fs::copy(&path, &copy).map_err(err)?;
             std::fs::rename(&copy, dir.join(PREVIOUS_FILE)).map_err(err)?;
@@ -155,13 +141,13 @@ impl Ppo {
 
     /// Reads the newest checkpoint in `dir` (written by [`Ppo::save`]), checking every
     /// tensor's presence, shape and checksum.
-    pub fn load(dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
+    pub fn load(dir: &Path) -> Result<(Ppo, Sidecar), Error> {
         Ppo::load_file(&dir.join(TENSORS_FILE), dir)
     }
 
     /// What a resume loads: the newest checkpoint, or, when it is missing or damaged, the one
     /// before it; the newest's error comes back beside the previous one's contents.
-    pub fn load_resumable(dir: &Path) -> Result<(Ppo, Sidecar, Option<CheckpointError>), CheckpointError> {
+    pub fn load_resumable(dir: &Path) -> Result<(Ppo, Sidecar, Option<Error>), Error> {
         match Ppo::load(dir) {
             Ok((p, s)) => Ok((p, s, None)),
             Err(newest) => {
@@ -175,12 +161,11 @@ impl Ppo {
         }
     }
 
-    fn load_file(path: &Path, dir: &Path) -> Result<(Ppo, Sidecar), CheckpointError> {
+    fn load_file(path: &Path, dir: &Path) -> Result<(Ppo, Sidecar), Error> {
         let path = path.to_path_buf();
         let sc_path = path.clone();
-        let corrupt = |message: String| CheckpointError::Corrupt { path: path.clone(), message };
-        let bytes =
-            std::fs::read(&path).map_err(|error| CheckpointError::Missing { path: path.clone(), error })?;
+        let corrupt = |message: String| Error::Corrupt { path: path.clone(), message };
+        let bytes = std::fs::read(&path).map_err(|error| Error::Missing { path: path.clone(), error })?;
         let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
@@ -191,11 +176,9 @@ impl Ppo {
             _ if tag.starts_with("gsl-ppo-1 update ") => {
                 let sc_path = dir.join(SIDECAR_FILE);
                 let text = std::fs::read_to_string(&sc_path)
-                    .map_err(|error| CheckpointError::Missing { path: sc_path.clone(), error })?;
-                let sc: Sidecar = serde_json::from_str(&text).map_err(|e| CheckpointError::Corrupt {
-                    path: sc_path.clone(),
-                    message: e.to_string(),
-                })?;
+                    .map_err(|error| Error::Missing { path: sc_path.clone(), error })?;
+                let sc: Sidecar = serde_json::from_str(&text)
+                    .map_err(|e| Error::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
                 if tag != format!("gsl-ppo-1 update {}", sc.update) {
                     return Err(corrupt(format!("tensors ({tag}) and {} disagree", sc_path.display())));
                 }
@@ -204,14 +187,14 @@ impl Ppo {
             _ => return Err(corrupt(format!("not a {FORMAT} checkpoint (no gsl metadata)"))),
         };
         let mut ppo = Ppo::new(sc.config.clone(), sc.obs_dim, sc.act_dim, sc.action_bound, sc.seed)
-            .map_err(|e| CheckpointError::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
-        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> Result<Vec<u8>, CheckpointError> {
+            .map_err(|e| Error::Corrupt { path: sc_path.clone(), message: e.to_string() })?;
+        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> Result<Vec<u8>, Error> {
             let t = st.tensor(name).map_err(|_| corrupt(format!("missing tensor '{name}'")))?;
             if t.dtype() != dtype {
                 return Err(corrupt(format!("tensor '{name}' is {:?}, expected {dtype:?}", t.dtype())));
             }
             if t.shape() != shape.as_slice() {
-                return Err(CheckpointError::Shape {
+                return Err(Error::Shape {
                     path: path.clone(),
                     name: name.into(),
                     got: t.shape().to_vec(),
@@ -265,10 +248,10 @@ impl Ppo {
     }
 
     /// Errors unless this policy fits an environment of these sizes.
-    pub fn check_dims(&self, dir: &Path, obs_dim: usize, act_dim: usize) -> Result<(), CheckpointError> {
+    pub fn check_dims(&self, dir: &Path, obs_dim: usize, act_dim: usize) -> Result<(), Error> {
         let (o, a) = (self.agent.obs_dim(), self.agent.act_dim());
         if (o, a) != (obs_dim, act_dim) {
-            return Err(CheckpointError::Dims {
+            return Err(Error::Dims {
                 path: dir.to_owned(),
                 ckpt_obs: o,
                 ckpt_act: a,
@@ -281,7 +264,7 @@ impl Ppo {
 }
 
 /// Loads just the agent (for evaluation).
-pub fn load_agent(dir: &Path) -> Result<(Agent, Sidecar), CheckpointError> {
+pub fn load_agent(dir: &Path) -> Result<(Agent, Sidecar), Error> {
     let (ppo, sc) = Ppo::load(dir)?;
     Ok((ppo.agent, sc))
 }

@@ -1,12 +1,12 @@
 //! PPO+DAPG (Rajeswaran et al. 2018) as GSL fine-tunes with it: the PPO loss plus a weighted
 //! negative log-likelihood of demonstration actions, the weight decaying per update.
 
-use crate::config_error::{require, ConfigError};
-use gsl_env_api::{Env, EnvError};
+use crate::error::{require, Error};
+use gsl_env_api::Env;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -33,7 +33,7 @@ impl Default for DapgConfig {
 }
 
 impl DapgConfig {
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), Error> {
         require(
             self.lambda0.is_finite() && self.lambda0 >= 0.0,
             "lambda0",
@@ -72,18 +72,6 @@ pub struct DemoSet {
     pub episodes: Vec<u32>,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum DemoError {
-    #[error("{path}: the demonstration set is empty")]
-    Empty { path: PathBuf },
-    #[error("{path}: cannot read demonstrations: {message}")]
-    Read { path: PathBuf, message: String },
-    #[error("cannot write {path}: {error}")]
-    Write { path: PathBuf, error: std::io::Error },
-    #[error(transparent)]
-    Env(#[from] EnvError),
-}
-
 impl DemoSet {
     pub fn len(&self) -> usize {
         self.variations.len()
@@ -107,7 +95,7 @@ impl DemoSet {
     }
 
     /// Written with the tensors' CRC-32 in the metadata, checked on load.
-    pub fn save(&self, path: &Path) -> Result<(), DemoError> {
+    pub fn save(&self, path: &Path) -> Result<(), Error> {
         let n = self.len();
         let b32 = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         let bu = |v: &[u32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
@@ -126,12 +114,12 @@ impl DemoSet {
         let meta: std::collections::HashMap<String, String> =
             [(CRC_KEY.to_string(), format!("{:08x}", crc.finalize()))].into();
         let bytes = safetensors::serialize(views, &Some(meta))
-            .map_err(|e| DemoError::Read { path: path.into(), message: e.to_string() })?;
-        gsl_io::write_atomic(path, &bytes).map_err(|error| DemoError::Write { path: path.into(), error })
+            .map_err(|e| Error::DemoRead { path: path.into(), message: e.to_string() })?;
+        gsl_io::write_atomic(path, &bytes).map_err(|error| Error::Write { path: path.into(), error })
     }
 
-    pub fn load(path: &Path) -> Result<DemoSet, DemoError> {
-        let read = |message: String| DemoError::Read { path: path.into(), message };
+    pub fn load(path: &Path) -> Result<DemoSet, Error> {
+        let read = |message: String| Error::DemoRead { path: path.into(), message };
         let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
         let st = SafeTensors::deserialize(&bytes).map_err(|e| read(e.to_string()))?;
         let t = |name: &str| st.tensor(name).map_err(|_| read(format!("missing tensor '{name}'")));
@@ -177,7 +165,7 @@ impl DemoSet {
             episodes: u32s(&ep),
         };
         if set.is_empty() {
-            return Err(DemoError::Empty { path: path.into() });
+            return Err(Error::NoDemos { path: path.into() });
         }
         Ok(set)
     }
@@ -193,7 +181,7 @@ pub fn collect_successes<E: Env>(
     max_episodes: usize,
     seed: u64,
     mut act: impl FnMut(&E, &[f32], bool) -> Vec<f32>,
-) -> Result<DemoSet, DemoError> {
+) -> Result<DemoSet, Error> {
     let mut set = DemoSet { obs_dim: env.obs_dim(), act_dim: env.action_dim(), ..Default::default() };
     let mut got = 0;
     for e in 0..max_episodes {

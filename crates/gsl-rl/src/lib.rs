@@ -3,12 +3,12 @@
 
 pub mod agent;
 pub mod checkpoint;
-pub mod config_error;
 pub mod dapg;
+pub mod error;
 pub mod mlp;
 pub mod normalizer;
 pub mod ppo;
 
 pub use agent::Agent;
-pub use config_error::ConfigError;
-pub use ppo::{DemoBatch, MinibatchLoss, Ppo, PpoConfig, PpoError, Rollout, UpdateStats, Workspace};
+pub use error::Error;
+pub use ppo::{DemoBatch, MinibatchLoss, Ppo, PpoConfig, Rollout, UpdateStats, Workspace};

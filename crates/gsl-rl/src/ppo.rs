@@ -3,9 +3,9 @@
 //! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
 
 use crate::agent::Agent;
-use crate::config_error::{require, ConfigError};
+use crate::error::{require, Error};
 use crate::mlp::Cache;
-use gsl_env_api::{Env, EnvError, EpisodeStats, VecEnv};
+use gsl_env_api::{Env, EpisodeStats, VecEnv};
 use gsl_nn::adam::{clip_factor, Adam};
 use gsl_nn::kernels::sum_squares;
 use rand::seq::SliceRandom;
@@ -81,7 +81,7 @@ impl PpoConfig {
     pub const MAX_PARAMS: usize = 50_000_000;
 
     /// Every key's range, so a bad config fails when it is read, not hours into a run.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), Error> {
         let positive = |v: f32| v > 0.0 && v.is_finite();
         require(
             self.num_envs > 0 && self.num_envs <= 4096,
@@ -207,18 +207,6 @@ pub struct UpdateStats {
     pub samples_per_second: f64,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum PpoError {
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    #[error("invalid PPO config: {0}")]
-    Config(#[from] ConfigError),
-    #[error(
-        "update {update}: the loss became {value} (not finite); stopping before the parameters are touched"
-    )]
-    NonFinite { update: u64, value: f32 },
-}
-
 /// Demonstration data for DAPG: normalised at use with the agent's current statistics.
 #[derive(Debug, Clone, Default)]
 pub struct DemoBatch<'a> {
@@ -252,8 +240,8 @@ impl Ppo {
         act_dim: usize,
         action_bound: f32,
         seed: u64,
-    ) -> Result<Ppo, PpoError> {
-        cfg.validate()?;
+    ) -> Result<Ppo, Error> {
+        cfg.validate().map_err(|e| Error::PpoConfig(Box::new(e)))?;
         let mut rng = rng_for(seed, 0, "ppo-init");
         let agent =
             Agent::new(obs_dim, act_dim, &cfg.hidden, cfg.init_log_std, action_bound, cfg.obs_clip, &mut rng);
@@ -264,7 +252,7 @@ impl Ppo {
     /// Collects `steps_per_collect` samples. Every collection starts from freshly seeded
     /// episodes (seed, update index), so training depends only on the state saved between
     /// updates and resumes exactly.
-    pub fn collect<E: Env + Send>(&mut self, venv: &mut VecEnv<E>) -> Result<Rollout, PpoError> {
+    pub fn collect<E: Env + Send>(&mut self, venv: &mut VecEnv<E>) -> Result<Rollout, Error> {
         let t0 = Instant::now();
         let (b, od, ad) = (venv.num_envs(), venv.obs_dim(), venv.action_dim());
         let steps = self.cfg.steps_per_env();
@@ -371,7 +359,7 @@ impl Ppo {
         ro: &Rollout,
         total_steps: u64,
         demos: Option<&DemoBatch>,
-    ) -> Result<UpdateStats, PpoError> {
+    ) -> Result<UpdateStats, Error> {
         let t0 = Instant::now();
         let n = ro.len();
         let mb = self.cfg.minibatch_size.min(n);
@@ -384,7 +372,7 @@ impl Ppo {
         let mut stats = UpdateStats::default();
         // The epochs run inside rayon's pool, so the joins in each minibatch step hand work to
         // the other worker directly instead of waking the pool from outside twice per step.
-        let (sum_pg, sum_v, sum_cf, count, approx_kl) = rayon::scope(|_| -> Result<_, PpoError> {
+        let (sum_pg, sum_v, sum_cf, count, approx_kl) = rayon::scope(|_| -> Result<_, Error> {
             let (mut sum_pg, mut sum_v, mut sum_cf, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
             let mut approx_kl = 0.0f64;
             for epoch in 0..self.cfg.epochs {
@@ -461,7 +449,7 @@ impl Ppo {
         chunk: &[usize],
         demo: Option<(&DemoBatch, &[usize])>,
         ws: &mut Workspace,
-    ) -> Result<MinibatchLoss, PpoError> {
+    ) -> Result<MinibatchLoss, Error> {
         let od = self.agent.obs_dim();
         let Workspace { grads, obs, pc, vc, dc, s1, s2, demo_obs } = ws;
         obs.clear();
@@ -479,7 +467,7 @@ impl Ppo {
         let out = MinibatchLoss { v_loss, ..policy };
         if !out.pg_loss.is_finite() || !out.v_loss.is_finite() {
             let value = if out.pg_loss.is_finite() { out.v_loss } else { out.pg_loss };
-            return Err(PpoError::NonFinite { update: self.update + 1, value });
+            return Err(Error::NonFinite { update: self.update + 1, value });
         }
         Ok(out)
     }

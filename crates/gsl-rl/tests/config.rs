@@ -1,12 +1,12 @@
 //! A bad learner setting is refused before any work, as a typed error naming the key and value.
 
 use gsl_rl::dapg::DapgConfig;
-use gsl_rl::{ConfigError, Ppo, PpoConfig, PpoError};
+use gsl_rl::{Error, Ppo, PpoConfig};
 
 #[test]
 fn the_defaults_are_valid() {
-    assert_eq!(PpoConfig::default().validate(), Ok(()));
-    assert_eq!(DapgConfig::default().validate(), Ok(()));
+    PpoConfig::default().validate().unwrap();
+    DapgConfig::default().validate().unwrap();
 }
 
 #[test]
@@ -23,18 +23,21 @@ fn each_out_of_range_key_is_named_with_its_value() {
     ];
     for (cfg, key, value) in cases {
         let err = cfg.validate().unwrap_err();
-        assert_eq!((err.key, err.value.as_str()), (key, value), "{err}");
+        let Error::Config { key: got_key, value: got_value, .. } = &err else {
+            panic!("not a config error: {err}")
+        };
+        assert_eq!((*got_key, got_value.as_str()), (key, value), "{err}");
         assert!(err.to_string().starts_with(&format!("{key} = {value} ")), "{err}");
     }
     let bad = DapgConfig { lambda1: 2.0, ..DapgConfig::default() };
-    assert!(matches!(bad.validate(), Err(ConfigError { key: "lambda1", .. })));
+    assert!(matches!(bad.validate(), Err(Error::Config { key: "lambda1", .. })));
 }
 
 #[test]
 fn ppo_new_refuses_a_bad_config() {
     let cfg = PpoConfig { epochs: 0, ..PpoConfig::default() };
     match Ppo::new(cfg, 3, 1, 1.0, 0) {
-        Err(PpoError::Config(ConfigError { key: "epochs", .. })) => {}
+        Err(Error::PpoConfig(e)) if matches!(*e, Error::Config { key: "epochs", .. }) => {}
         Err(other) => panic!("wrong error: {other}"),
         Ok(_) => panic!("a config with epochs = 0 was accepted"),
     }

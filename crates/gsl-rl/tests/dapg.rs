@@ -183,7 +183,7 @@ fn expert_demos(
     variation: usize,
     want: usize,
     seed: u64,
-) -> Result<DemoSet, gsl_rl::dapg::DemoError> {
+) -> Result<DemoSet, gsl_rl::Error> {
     let mut expert = Expert::default();
     collect_successes(env, variation, want, want * 5, seed, expert.policy())
 }

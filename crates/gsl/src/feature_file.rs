@@ -5,41 +5,11 @@
 //! `<stem>.ids.csv` (header `id`, one row per feature row) when it exists, as `gsl features`
 //! writes it; otherwise, for both formats, ids are the row numbers 0..n.
 
+use crate::Error;
 use gsl_partition::Points;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use thiserror::Error;
-
-#[derive(Debug, Error)]
-pub enum FeatureFileError {
-    #[error("{path}: cannot read: {error}")]
-    Io { path: PathBuf, error: std::io::Error },
-    #[error("{path}: unsupported extension (expected .npy or .csv)")]
-    Extension { path: PathBuf },
-    #[error("{path}: no feature rows")]
-    Empty { path: PathBuf },
-    #[error("{path}: no feature columns")]
-    NoColumns { path: PathBuf },
-    #[error("{path}: line {line} has {got} fields, expected {expected} like line {first_line}")]
-    Ragged { path: PathBuf, line: u64, got: usize, expected: usize, first_line: u64 },
-    #[error("{path}: line {line}, column {column}: '{value}' is not a number")]
-    NotNumber { path: PathBuf, line: u64, column: String, value: String },
-    #[error("{path}: {place}: value {value} is not finite")]
-    NonFinite { path: PathBuf, place: String, value: String },
-    #[error("{path}: line {line}: empty id")]
-    EmptyId { path: PathBuf, line: u64 },
-    #[error("{path}: duplicate id '{id}' on lines {first} and {second}")]
-    DuplicateId { path: PathBuf, id: String, first: u64, second: u64 },
-    #[error("{path}: malformed CSV: {message}")]
-    Csv { path: PathBuf, message: String },
-    #[error("{path}: {message}")]
-    Npy { path: PathBuf, message: String },
-    #[error("{path} has no row for {id} (ids must match the suite's)")]
-    MissingId { path: PathBuf, id: String },
-    #[error("{path}: has {got} ids but the features have {expected} rows")]
-    IdCount { path: PathBuf, got: usize, expected: usize },
-}
 
 /// Feature rows with their variation ids.
 #[derive(Debug, Clone)]
@@ -48,17 +18,17 @@ pub struct FeatureTable {
     pub points: Points,
 }
 
-pub fn load(path: &Path) -> Result<FeatureTable, FeatureFileError> {
+pub fn load(path: &Path) -> Result<FeatureTable, Error> {
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("npy") => load_npy(path),
         Some("csv") => load_csv(path),
-        _ => Err(FeatureFileError::Extension { path: path.to_owned() }),
+        _ => Err(Error::Extension { path: path.to_owned() }),
     }
 }
 
 /// The rows of the features file at `path` for these ids, in their order; an id it lacks is
 /// an error.
-pub fn rows_for(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>, FeatureFileError> {
+pub fn rows_for(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>, Error> {
     let t = load(path)?;
     ids.iter()
         .map(|id| {
@@ -66,7 +36,7 @@ pub fn rows_for(path: &Path, ids: &[String]) -> Result<Vec<Vec<f64>>, FeatureFil
                 .ids
                 .iter()
                 .position(|x| x == id)
-                .ok_or_else(|| FeatureFileError::MissingId { path: path.to_owned(), id: id.clone() })?;
+                .ok_or_else(|| Error::MissingId { path: path.to_owned(), id: id.clone() })?;
             Ok(t.points.row(row).to_vec())
         })
         .collect()
@@ -80,8 +50,8 @@ pub fn ids_sidecar(npy: &Path) -> PathBuf {
 /// Largest `.npy` feature file read: 100,000 objects × 1,024 f64 features is 800 MB.
 pub const MAX_FEATURE_FILE_BYTES: u64 = 1 << 30;
 
-fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
-    let npy_err = |message: String| FeatureFileError::Npy { path: path.to_owned(), message };
+fn load_npy(path: &Path) -> Result<FeatureTable, Error> {
+    let npy_err = |message: String| Error::Npy { path: path.to_owned(), message };
     let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES).map_err(|e| npy_err(e.to_string()))?;
     let arr = gsl_pointcloud::npy::read(&bytes).map_err(|e| npy_err(e.to_string()))?;
     let shape = arr.shape;
@@ -91,13 +61,13 @@ fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let (n, d) = (shape[0], shape[1]);
     let data = arr.data;
     if n == 0 {
-        return Err(FeatureFileError::Empty { path: path.to_owned() });
+        return Err(Error::Empty { path: path.to_owned() });
     }
     if d == 0 {
-        return Err(FeatureFileError::NoColumns { path: path.to_owned() });
+        return Err(Error::NoColumns { path: path.to_owned() });
     }
     if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-        return Err(FeatureFileError::NonFinite {
+        return Err(Error::NonFinite {
             path: path.to_owned(),
             place: format!("element [{}, {}]", i / d, i % d),
             value: data[i].to_string(),
@@ -107,7 +77,7 @@ fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let ids = if sidecar.exists() {
         let ids = load_ids(&sidecar)?;
         if ids.len() != n {
-            return Err(FeatureFileError::IdCount { path: sidecar, got: ids.len(), expected: n });
+            return Err(Error::IdCount { path: sidecar, got: ids.len(), expected: n });
         }
         ids
     } else {
@@ -117,23 +87,21 @@ fn load_npy(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     Ok(FeatureTable { ids, points })
 }
 
-fn csv_reader(path: &Path) -> Result<csv::Reader<std::io::Cursor<Vec<u8>>>, FeatureFileError> {
-    let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES).map_err(|e| FeatureFileError::Io {
-        path: path.to_owned(),
-        error: std::io::Error::other(e.to_string()),
-    })?;
+fn csv_reader(path: &Path) -> Result<csv::Reader<std::io::Cursor<Vec<u8>>>, Error> {
+    let bytes = gsl_io::read_capped(path, MAX_FEATURE_FILE_BYTES)
+        .map_err(|e| Error::Io { path: path.to_owned(), error: std::io::Error::other(e.to_string()) })?;
     let file = std::io::Cursor::new(bytes);
     Ok(csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(file))
 }
 
-fn records(path: &Path) -> Result<Vec<(u64, csv::StringRecord)>, FeatureFileError> {
+fn records(path: &Path) -> Result<Vec<(u64, csv::StringRecord)>, Error> {
     let mut out = Vec::new();
     for rec in csv_reader(path)?.records() {
         let rec = rec.map_err(|e| match e.kind() {
             csv::ErrorKind::Io(_) => {
-                FeatureFileError::Io { path: path.to_owned(), error: std::io::Error::other(e.to_string()) }
+                Error::Io { path: path.to_owned(), error: std::io::Error::other(e.to_string()) }
             }
-            _ => FeatureFileError::Csv { path: path.to_owned(), message: e.to_string() },
+            _ => Error::Csv { path: path.to_owned(), message: e.to_string() },
         })?;
         if rec.iter().all(str::is_empty) {
             continue; // blank line
@@ -144,25 +112,20 @@ fn records(path: &Path) -> Result<Vec<(u64, csv::StringRecord)>, FeatureFileErro
     Ok(out)
 }
 
-fn check_unique(path: &Path, ids: &[(u64, String)]) -> Result<(), FeatureFileError> {
+fn check_unique(path: &Path, ids: &[(u64, String)]) -> Result<(), Error> {
     let mut seen: HashMap<&str, u64> = HashMap::new();
     for (line, id) in ids {
         if id.is_empty() {
-            return Err(FeatureFileError::EmptyId { path: path.to_owned(), line: *line });
+            return Err(Error::EmptyId { path: path.to_owned(), line: *line });
         }
         if let Some(first) = seen.insert(id, *line) {
-            return Err(FeatureFileError::DuplicateId {
-                path: path.to_owned(),
-                id: id.clone(),
-                first,
-                second: *line,
-            });
+            return Err(Error::DuplicateId { path: path.to_owned(), id: id.clone(), first, second: *line });
         }
     }
     Ok(())
 }
 
-fn load_ids(path: &Path) -> Result<Vec<String>, FeatureFileError> {
+fn load_ids(path: &Path) -> Result<Vec<String>, Error> {
     let mut recs = records(path)?;
     if recs.first().is_some_and(|(_, r)| r.get(0) == Some("id")) {
         recs.remove(0);
@@ -173,7 +136,7 @@ fn load_ids(path: &Path) -> Result<Vec<String>, FeatureFileError> {
     Ok(ids.into_iter().map(|(_, id)| id).collect())
 }
 
-fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
+fn load_csv(path: &Path) -> Result<FeatureTable, Error> {
     let mut recs = records(path)?;
     let header = match recs.first() {
         Some((_, r)) if r.iter().any(|f| f.parse::<f64>().is_err()) => Some(recs.remove(0).1),
@@ -181,12 +144,12 @@ fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     };
     let has_ids = header.as_ref().is_some_and(|h| h.get(0).is_some_and(|f| f.eq_ignore_ascii_case("id")));
     let Some((first_line, first)) = recs.first() else {
-        return Err(FeatureFileError::Empty { path: path.to_owned() });
+        return Err(Error::Empty { path: path.to_owned() });
     };
     let (first_line, width) = (*first_line, first.len());
     if let Some(h) = &header {
         if h.len() != width {
-            return Err(FeatureFileError::Ragged {
+            return Err(Error::Ragged {
                 path: path.to_owned(),
                 line: first_line,
                 got: width,
@@ -197,7 +160,7 @@ fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     }
     let d = width - usize::from(has_ids);
     if d == 0 {
-        return Err(FeatureFileError::NoColumns { path: path.to_owned() });
+        return Err(Error::NoColumns { path: path.to_owned() });
     }
     let column_name = |c: usize| match header.as_ref().and_then(|h| h.get(c)) {
         Some(name) => format!("{} ('{name}')", c + 1),
@@ -207,7 +170,7 @@ fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     let mut ids = Vec::with_capacity(recs.len());
     for (row, (line, rec)) in recs.iter().enumerate() {
         if rec.len() != width {
-            return Err(FeatureFileError::Ragged {
+            return Err(Error::Ragged {
                 path: path.to_owned(),
                 line: *line,
                 got: rec.len(),
@@ -222,14 +185,14 @@ fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
             ids.push((*line, row.to_string()));
         }
         for (c, field) in fields {
-            let v: f64 = field.parse().map_err(|_| FeatureFileError::NotNumber {
+            let v: f64 = field.parse().map_err(|_| Error::NotNumber {
                 path: path.to_owned(),
                 line: *line,
                 column: column_name(c),
                 value: field.to_string(),
             })?;
             if !v.is_finite() {
-                return Err(FeatureFileError::NonFinite {
+                return Err(Error::NonFinite {
                     path: path.to_owned(),
                     place: format!("line {line}, column {}", column_name(c)),
                     value: field.to_string(),
@@ -240,8 +203,8 @@ fn load_csv(path: &Path) -> Result<FeatureTable, FeatureFileError> {
     }
     check_unique(path, &ids)?;
     let n = ids.len();
-    let points = Points::new(n, d, data)
-        .map_err(|e| FeatureFileError::Csv { path: path.to_owned(), message: e.to_string() })?;
+    let points =
+        Points::new(n, d, data).map_err(|e| Error::Csv { path: path.to_owned(), message: e.to_string() })?;
     Ok(FeatureTable { ids: ids.into_iter().map(|(_, id)| id).collect(), points })
 }
 

@@ -9,7 +9,7 @@ pub fn urdf(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else { return };
     let _ = gsl_env::urdf_xml::read(text);
     let _ = gsl_env::faucet::urdf::parse("fuzz", text, None, Path::new("fuzz/mobility.urdf"), |_| {
-        Err(gsl_env::faucet::urdf::MeshError::Read("no meshes in fuzzing".into()))
+        Err(gsl_env::Error::MeshRead("no meshes in fuzzing".into()))
     });
 }
 

@@ -8,6 +8,8 @@
 #[macro_use]
 pub mod stdout;
 pub mod commands;
+pub mod error;
+pub use error::Error;
 pub mod feature_file;
 /// Feature extraction lives in its own crate (the Python package needs it without the CLI).
 pub use gsl_features as features;

@@ -68,7 +68,7 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<gsl::stdout::StdoutError>().is_some() => {
+        Err(e) if matches!(e.downcast_ref::<gsl::Error>(), Some(gsl::Error::Stdout(_))) => {
             // Nowhere to print to: say so once, on stderr, and fail.
             eprintln!("gsl: {e}");
             ExitCode::from(1)

@@ -2,26 +2,21 @@
 //! (`gsl run --print-config > /dev/full`); `outln!` returns the error, and `main` turns it into
 //! a short message and a non-zero exit.
 
-/// Stdout could not be written.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot write to stdout: {0}")]
-pub struct StdoutError(#[from] pub std::io::Error);
-
-/// `println!` returning `Result<(), StdoutError>`.
+/// `println!` returning `Result<(), gsl::Error>`.
 #[macro_export]
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::stdout::StdoutError)
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::Error::Stdout)
     }};
 }
 
-/// `print!` returning `Result<(), StdoutError>` (and flushing, as the text is usually last).
+/// `print!` returning `Result<(), gsl::Error>` (and flushing, as the text is usually last).
 #[macro_export]
 macro_rules! out {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
         let mut o = std::io::stdout().lock();
-        write!(o, $($arg)*).and_then(|_| o.flush()).map_err($crate::stdout::StdoutError)
+        write!(o, $($arg)*).and_then(|_| o.flush()).map_err($crate::Error::Stdout)
     }};
 }

@@ -1,9 +1,9 @@
 //! The task's settings (`[task]`): the agent, observation, controller, reward, physics and
 //! noise, with their validation and `--task KEY=VALUE` overrides.
 
-use super::error::TaskError;
 use super::generator::SuiteVersion;
 use crate::panda::Controller;
+use crate::Error;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -172,20 +172,20 @@ impl TaskConfig {
     }
 
     /// The agent, observation and controller fit together, and the numbers make sense.
-    pub fn validate(&self) -> Result<(), TaskError> {
+    pub fn validate(&self) -> Result<(), Error> {
         let valid: &[Controller] = match self.agent {
             AgentKind::Panda => &[Controller::PdEeDeltaPose, Controller::PdJointDeltaPos],
             AgentKind::Fingertip => &[Controller::PdEeDeltaPos],
         };
         if !valid.contains(&self.controller) {
             let names: Vec<&str> = valid.iter().map(|c| c.name()).collect();
-            return Err(TaskError::Controller {
+            return Err(Error::Controller {
                 controller: self.controller.name().into(),
                 agent: self.agent.name().into(),
                 valid: names.join(", "),
             });
         }
-        let bad = |key: &'static str, value: &dyn std::fmt::Display, rule: &str| TaskError::Value {
+        let bad = |key: &'static str, value: &dyn std::fmt::Display, rule: &str| Error::Value {
             key,
             value: value.to_string(),
             rule: rule.to_string(),
@@ -258,20 +258,18 @@ impl TaskConfig {
     /// The config for `keys` (`[task]` keys as JSON values): an `agent` among them picks that
     /// agent's defaults, the other keys go over them, and the result is validated. An unknown key
     /// or a wrong type is an error naming it.
-    pub fn with_overrides(
-        keys: &serde_json::Map<String, serde_json::Value>,
-    ) -> Result<TaskConfig, TaskError> {
+    pub fn with_overrides(keys: &serde_json::Map<String, serde_json::Value>) -> Result<TaskConfig, Error> {
         let agent = match keys.get("agent") {
             None => AgentKind::default(),
             Some(v) => {
-                let name = v.as_str().ok_or_else(|| TaskError::Value {
+                let name = v.as_str().ok_or_else(|| Error::Value {
                     key: "agent",
                     value: v.to_string(),
                     rule: "is not a string".into(),
                 })?;
                 AgentKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
                     let valid: Vec<&str> = AgentKind::ALL.iter().map(|k| k.name()).collect();
-                    TaskError::UnknownAgent { name: name.into(), valid: valid.join(", ") }
+                    Error::UnknownAgent { name: name.into(), valid: valid.join(", ") }
                 })?
             }
         };
@@ -280,7 +278,7 @@ impl TaskConfig {
         for (k, v) in keys {
             map.insert(k.clone(), v.clone());
         }
-        let cfg: TaskConfig = serde_json::from_value(value).map_err(|e| TaskError::Keys(e.to_string()))?;
+        let cfg: TaskConfig = serde_json::from_value(value).map_err(|e| Error::Keys(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }

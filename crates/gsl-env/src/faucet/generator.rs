@@ -124,12 +124,12 @@ impl SuiteVersion {
 }
 
 impl TryFrom<u32> for SuiteVersion {
-    type Error = super::error::SuiteError;
+    type Error = crate::Error;
     fn try_from(n: u32) -> Result<Self, Self::Error> {
         match n {
             1 => Ok(SuiteVersion::V1),
             2 => Ok(SuiteVersion::V2),
-            _ => Err(super::error::SuiteError::UnknownVersion(n)),
+            _ => Err(crate::Error::UnknownVersion(n)),
         }
     }
 }

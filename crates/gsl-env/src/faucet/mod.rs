@@ -3,7 +3,6 @@
 
 pub mod config;
 pub mod curated;
-pub mod error;
 pub mod expert;
 pub mod generator;
 pub mod mesh;
@@ -13,8 +12,7 @@ pub mod suite;
 pub mod task;
 pub mod urdf;
 
-pub use crate::geometry::{ObjError, TriMesh};
-pub use error::{PlanError, SuiteError, TaskError};
+pub use crate::geometry::TriMesh;
 pub use generator::{faucet_id, generate, Family, FaucetInfo, SuiteVersion};
 pub use mesh::{bounds, surface_mesh};
 pub use spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape};

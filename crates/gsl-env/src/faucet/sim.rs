@@ -5,9 +5,9 @@
 //! Links joined by fixed joints are merged into one rigid body. There is no gravity: handles
 //! hold their angle by friction, and the end-effector floats.
 
-use super::error::PlanError;
 use super::spec::{ArticulatedObject, Geometry, JointKind};
 use crate::geometry::TriMesh;
+use crate::Error;
 use rapier3d::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -79,7 +79,7 @@ fn convex_parts(vertices: &[Vector], triangles: &[[u32; 3]]) -> Option<SharedSha
 }
 
 impl ObjectPlan {
-    pub fn new(obj: &ArticulatedObject) -> Result<ObjectPlan, PlanError> {
+    pub fn new(obj: &ArticulatedObject) -> Result<ObjectPlan, Error> {
         let rest = obj.link_poses(|_| 0.0);
         // Union-find over fixed joints: each class becomes one body, rooted at its topmost link.
         let mut body_of: BTreeMap<String, usize> = BTreeMap::new();
@@ -132,7 +132,7 @@ impl ObjectPlan {
                         let m = obj
                             .meshes
                             .get(filename)
-                            .ok_or_else(|| PlanError::MeshNotLoaded { mesh: filename.clone() })?;
+                            .ok_or_else(|| Error::MeshNotLoaded { mesh: filename.clone() })?;
                         let s = Vector::from(*scale);
                         let verts: Vec<Vector> = m.vertices.iter().map(|&v| Vector::from(v) * s).collect();
                         let shape = if matches!(shape.geometry, Geometry::ConvexMesh { .. }) {
@@ -140,7 +140,7 @@ impl ObjectPlan {
                         } else {
                             convex_parts(&verts, &m.triangles)
                         };
-                        let shape = shape.ok_or_else(|| PlanError::NoVolume {
+                        let shape = shape.ok_or_else(|| Error::NoVolume {
                             link: name.to_string(),
                             mesh: filename.clone(),
                         })?;

@@ -1,10 +1,10 @@
 //! The faucet suite: the variations an environment draws from, generated or loaded from
 //! object folders, and where each one's handle is pushed.
 
-use super::error::SuiteError;
 use super::generator::{self, FaucetInfo, SuiteVersion};
 use super::sim::ObjectPlan;
 use super::spec::ArticulatedObject;
+use crate::Error;
 use rapier3d::math::Vector;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -53,14 +53,11 @@ pub const LOADED_SIZE: f32 = 0.3;
 pub const GROUND_CLEARANCE: f32 = 0.01;
 
 impl Variation {
-    pub fn new(
-        id: String,
-        info: Option<FaucetInfo>,
-        object: ArticulatedObject,
-    ) -> Result<Variation, SuiteError> {
-        let plan = ObjectPlan::new(&object).map_err(|error| SuiteError::Object { id: id.clone(), error })?;
+    pub fn new(id: String, info: Option<FaucetInfo>, object: ArticulatedObject) -> Result<Variation, Error> {
+        let plan = ObjectPlan::new(&object)
+            .map_err(|error| Error::Object { id: id.clone(), error: Box::new(error) })?;
         if plan.switches.is_empty() {
-            return Err(SuiteError::NoSwitch { id });
+            return Err(Error::NoSwitch { id });
         }
         let handles = plan.switches.iter().map(|&j| handle_geometry(&plan, j)).collect();
         Ok(Variation { id, info, object: Arc::new(object), plan: Arc::new(plan), handles, source: None })
@@ -100,17 +97,17 @@ pub struct FaucetSuite {
 impl FaucetSuite {
     /// The version-1 procedural suite (`count` faucets from `seed`; the default is 60 from
     /// seed 0).
-    pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, SuiteError> {
+    pub fn builtin(count: usize, seed: u64) -> Result<FaucetSuite, Error> {
         FaucetSuite::procedural(SuiteVersion::V1, count, seed)
     }
 
     /// The procedural suite of this version (`docs/suite-v2.md`).
-    pub fn procedural(version: SuiteVersion, count: usize, seed: u64) -> Result<FaucetSuite, SuiteError> {
+    pub fn procedural(version: SuiteVersion, count: usize, seed: u64) -> Result<FaucetSuite, Error> {
         if count == 0 || count > generator::MAX_SUITE_SIZE {
-            return Err(SuiteError::Size { count, max: generator::MAX_SUITE_SIZE });
+            return Err(Error::SuiteSize { count, max: generator::MAX_SUITE_SIZE });
         }
         if version == SuiteVersion::V2 && (seed != generator::V2_SEED || count > generator::V2_COUNT) {
-            return Err(SuiteError::NotCurated {
+            return Err(Error::NotCurated {
                 seed,
                 count,
                 curated_seed: generator::V2_SEED,
@@ -131,7 +128,7 @@ impl FaucetSuite {
         Ok(FaucetSuite { variations })
     }
     /// Every object folder under `dir` (sorted by name), each in the URDF layout.
-    pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, SuiteError> {
+    pub fn from_dir(dir: &std::path::Path) -> Result<FaucetSuite, Error> {
         FaucetSuite::from_dir_with(dir, None)
     }
 
@@ -141,10 +138,10 @@ impl FaucetSuite {
     pub fn from_dir_with(
         dir: &std::path::Path,
         meta_file: Option<&std::path::Path>,
-    ) -> Result<FaucetSuite, SuiteError> {
+    ) -> Result<FaucetSuite, Error> {
         use super::urdf::{self, ObjectMeta};
         let folder =
-            |path: &std::path::Path, message: String| SuiteError::Folder { path: path.to_owned(), message };
+            |path: &std::path::Path, message: String| Error::Folder { path: path.to_owned(), message };
         let meta: Option<BTreeMap<String, ObjectMeta>> = match meta_file {
             None => None,
             Some(f) => {
@@ -251,7 +248,7 @@ impl FaucetSuite {
                 });
                 Ok(v)
             })
-            .collect::<Result<_, SuiteError>>()?;
+            .collect::<Result<_, Error>>()?;
         Ok(FaucetSuite { variations })
     }
 

@@ -8,10 +8,10 @@
 
 use super::spec::{ArticulatedObject, Geometry, Joint, JointKind, Link, Origin, Shape};
 use crate::geometry::TriMesh;
+use crate::Error;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
-use thiserror::Error;
 
 pub const URDF_FILE: &str = "mobility.urdf";
 /// The convex-decomposed variant PartNet-Mobility ships beside it (preferred when present).
@@ -20,36 +20,6 @@ pub const SEMANTICS_FILE: &str = "semantics.txt";
 pub const MESH_DIR: &str = "textured_objs";
 /// A generated faucet's parameters and family, beside its URDF (ours; PartNet has none).
 pub const INFO_FILE: &str = "info.json";
-
-#[derive(Debug, Error)]
-pub enum LoadError {
-    #[error("{path}: cannot read: {error}")]
-    Io { path: PathBuf, error: String },
-    #[error("{path}: {message}")]
-    Semantics { path: PathBuf, message: String },
-    #[error("{path}: link '{link}': mesh '{mesh}' is outside the object's folder (absolute, or through '..' or a link): refused")]
-    MeshOutside { path: PathBuf, link: String, mesh: String },
-    #[error("{path}: not a valid URDF: {message}")]
-    Parse { path: PathBuf, message: String },
-    #[error("{path}: link '{link}': mesh '{mesh}' not found ({error})")]
-    MissingMesh { path: PathBuf, link: String, mesh: String, error: String },
-    #[error("{path}: link '{link}': mesh '{mesh}': {message}")]
-    BadMesh { path: PathBuf, link: String, mesh: String, message: String },
-    #[error("{path}: joint '{joint}' is a revolute switch with no range (missing <limit>, or lower = upper); a switch needs a range to turn through (or type continuous)")]
-    NoLimits { path: PathBuf, joint: String },
-    #[error("{path}: joint '{joint}': limits [{lower}, {upper}] are not a finite range with lower < upper")]
-    BadLimits { path: PathBuf, joint: String, lower: f64, upper: f64 },
-    #[error("{path}: joint '{joint}': axis {axis:?} is not a finite non-zero vector")]
-    BadAxis { path: PathBuf, joint: String, axis: [f64; 3] },
-    #[error("{path}: joint '{joint}' is of type {kind}; revolute, continuous, prismatic and fixed joints are supported")]
-    UnsupportedJoint { path: PathBuf, joint: String, kind: String },
-    #[error("{path}: joint '{joint}' refers to unknown link '{link}'")]
-    UnknownLink { path: PathBuf, joint: String, link: String },
-    #[error("{path}: {message}")]
-    Structure { path: PathBuf, message: String },
-    #[error("{path}: link '{link}': {message}")]
-    BadShape { path: PathBuf, link: String, message: String },
-}
 
 fn fmt3(v: [f32; 3]) -> String {
     format!("{} {} {}", v[0], v[1], v[2])
@@ -232,17 +202,14 @@ pub struct LoadReport {
 }
 
 /// Loads an object folder in the layout above.
-pub fn load(dir: &Path) -> Result<ArticulatedObject, LoadError> {
+pub fn load(dir: &Path) -> Result<ArticulatedObject, Error> {
     load_with(dir, None).map(|(o, _)| o)
 }
 
 /// Loads an object folder; `meta` (from a metadata file) overrides `semantics.txt`.
-pub fn load_with(
-    dir: &Path,
-    meta: Option<&ObjectMeta>,
-) -> Result<(ArticulatedObject, LoadReport), LoadError> {
+pub fn load_with(dir: &Path, meta: Option<&ObjectMeta>) -> Result<(ArticulatedObject, LoadReport), Error> {
     let urdf_path = urdf_path(dir).unwrap_or_else(|| dir.join(URDF_FILE));
-    let io = |path: &Path, error: String| LoadError::Io { path: path.to_path_buf(), error };
+    let io = |path: &Path, error: String| Error::Io { path: path.to_path_buf(), error };
     let urdf = read_text(&urdf_path).map_err(|e| io(&urdf_path, e.to_string()))?;
     let semantics_path = dir.join(SEMANTICS_FILE);
     let (semantics, switches_from) = match meta.and_then(|m| m.semantics.clone()) {
@@ -265,28 +232,19 @@ pub fn load_with(
         // resolved): a file elsewhere is refused, not read.
         let rel = Path::new(file);
         if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
-            return Err(MeshError::Outside);
+            return Err(Error::MeshRefused);
         }
-        let full = std::fs::canonicalize(dir.join(rel)).map_err(|e| MeshError::Read(e.into()))?;
+        let full = std::fs::canonicalize(dir.join(rel)).map_err(|e| Error::MeshRead(e.into()))?;
         if !full.starts_with(&root) {
-            return Err(MeshError::Outside);
+            return Err(Error::MeshRefused);
         }
-        read_text(&full).map_err(|e| MeshError::Read(e.into()))
+        read_text(&full).map_err(|e| Error::MeshRead(e.into()))
     })?;
     Ok((obj, report))
 }
 
-/// Why a mesh file could not be had.
-#[derive(Debug)]
-pub enum MeshError {
-    /// The path leaves the object's folder.
-    Outside,
-    /// Reading it failed: any reader's error (a file's, or an in-memory suite's), shown as is.
-    Read(Box<dyn std::error::Error + Send + Sync>),
-}
-
 /// `semantics.txt`: one line per link, `<link> <joint kind> <label>`.
-fn parse_semantics(text: &str, path: &Path) -> Result<Vec<[String; 3]>, LoadError> {
+fn parse_semantics(text: &str, path: &Path) -> Result<Vec<[String; 3]>, Error> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let words: Vec<&str> = line.split_whitespace().collect();
@@ -294,7 +252,7 @@ fn parse_semantics(text: &str, path: &Path) -> Result<Vec<[String; 3]>, LoadErro
             [] => {}
             [link, kind, label, ..] => out.push([link.to_string(), kind.to_string(), label.to_string()]),
             _ => {
-                return Err(LoadError::Semantics {
+                return Err(Error::Semantics {
                     path: path.to_path_buf(),
                     message: format!("line {}: expected '<link> <joint kind> <label>', got '{line}'", i + 1),
                 })
@@ -313,8 +271,8 @@ pub fn parse(
     urdf: &str,
     semantics: Option<&str>,
     path: &Path,
-    read_mesh: impl Fn(&str) -> Result<String, MeshError>,
-) -> Result<ArticulatedObject, LoadError> {
+    read_mesh: impl Fn(&str) -> Result<String, Error>,
+) -> Result<ArticulatedObject, Error> {
     let entries = semantics.map(|t| parse_semantics(t, &path.with_file_name(SEMANTICS_FILE))).transpose()?;
     parse_with(name, urdf, entries.as_deref(), path, &mut LoadReport::default(), read_mesh)
 }
@@ -325,11 +283,11 @@ fn parse_with(
     semantics: Option<&[[String; 3]]>,
     path: &Path,
     report: &mut LoadReport,
-    read_mesh: impl Fn(&str) -> Result<String, MeshError>,
-) -> Result<ArticulatedObject, LoadError> {
+    read_mesh: impl Fn(&str) -> Result<String, Error>,
+) -> Result<ArticulatedObject, Error> {
     use crate::urdf_xml::{self, JointType};
     let p = || path.to_path_buf();
-    let robot = urdf_xml::read(urdf).map_err(|e| LoadError::Parse { path: p(), message: e.to_string() })?;
+    let robot = urdf_xml::read(urdf).map_err(|e| Error::Parse { path: p(), message: e.to_string() })?;
     // Convex-decomposed files keep one convex piece per part of each collision mesh.
     let convex_parts = path.file_name().is_some_and(|f| f == CVX_URDF_FILE);
     let mut meshes = BTreeMap::new();
@@ -337,8 +295,8 @@ fn parse_with(
     let pose = |o: &urdf_xml::Pose| Origin { xyz: o.xyz.map(|v| v as f32), rpy: o.rpy.map(|v| v as f32) };
     let mut links = Vec::new();
     for l in &robot.links {
-        let mut convert = |e: &urdf_xml::Element, collision: bool| -> Result<Vec<Shape>, LoadError> {
-            let bad = |message: String| LoadError::BadShape { path: p(), link: l.name.clone(), message };
+        let mut convert = |e: &urdf_xml::Element, collision: bool| -> Result<Vec<Shape>, Error> {
+            let bad = |message: String| Error::BadShape { path: p(), link: l.name.clone(), message };
             let positive = |v: f64, what: &str| {
                 if v.is_finite() && v > 0.0 {
                     Ok(v as f32)
@@ -374,17 +332,18 @@ fn parse_with(
                     }
                     read_files.insert(file.clone());
                     let text = read_mesh(&file).map_err(|e| match e {
-                        MeshError::Outside => {
-                            LoadError::MeshOutside { path: p(), link: l.name.clone(), mesh: file.clone() }
+                        Error::MeshRefused => {
+                            Error::MeshOutside { path: p(), link: l.name.clone(), mesh: file.clone() }
                         }
-                        MeshError::Read(error) => LoadError::MissingMesh {
+                        Error::MeshRead(error) => Error::MissingMesh {
                             path: p(),
                             link: l.name.clone(),
                             mesh: file.clone(),
                             error: error.to_string(),
                         },
+                        other => other,
                     })?;
-                    let bad_mesh = |e: crate::geometry::ObjError| LoadError::BadMesh {
+                    let bad_mesh = |e: Error| Error::BadMesh {
                         path: p(),
                         link: l.name.clone(),
                         mesh: file.clone(),
@@ -435,13 +394,13 @@ fn parse_with(
     for j in &robot.joints {
         for link in [&j.parent, &j.child] {
             if !names.contains(link.as_str()) {
-                return Err(LoadError::UnknownLink { path: p(), joint: j.name.clone(), link: link.clone() });
+                return Err(Error::UnknownLink { path: p(), joint: j.name.clone(), link: link.clone() });
             }
         }
-        let range = || -> Result<(f32, f32), LoadError> {
+        let range = || -> Result<(f32, f32), Error> {
             let (lower, upper) = j.limit.unwrap_or((0.0, 0.0));
             if lower > upper {
-                return Err(LoadError::BadLimits { path: p(), joint: j.name.clone(), lower, upper });
+                return Err(Error::BadLimits { path: p(), joint: j.name.clone(), lower, upper });
             }
             Ok((lower as f32, upper as f32))
         };
@@ -457,7 +416,7 @@ fn parse_with(
                 JointKind::Prismatic { lower, upper }
             }
             other => {
-                return Err(LoadError::UnsupportedJoint {
+                return Err(Error::UnsupportedJoint {
                     path: p(),
                     joint: j.name.clone(),
                     kind: other.name().into(),
@@ -467,7 +426,7 @@ fn parse_with(
         let axis = j.axis;
         let norm = axis.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !norm.is_finite() || norm < 1e-9 {
-            return Err(LoadError::BadAxis { path: p(), joint: j.name.clone(), axis });
+            return Err(Error::BadAxis { path: p(), joint: j.name.clone(), axis });
         }
         let (damping, friction) = j.dynamics.map_or((0.0, 0.0), |(d, f)| (d as f32, f as f32));
         joints.push(Joint {
@@ -492,14 +451,14 @@ fn parse_with(
         *child_count.entry(j.child.as_str()).or_default() += 1;
     }
     if let Some((l, _)) = child_count.iter().find(|(_, &c)| c > 1) {
-        return Err(LoadError::Structure {
+        return Err(Error::Structure {
             path: p(),
             message: format!("link '{l}' is the child of several joints"),
         });
     }
     let roots: Vec<&str> = names.iter().copied().filter(|l| !child_count.contains_key(l)).collect();
     if roots.len() != 1 {
-        return Err(LoadError::Structure {
+        return Err(Error::Structure {
             path: p(),
             message: format!("expected one root link, found {roots:?}"),
         });
@@ -515,7 +474,7 @@ fn parse_with(
         }
         Some(entries) => {
             let sem_err =
-                |message: String| LoadError::Semantics { path: path.with_file_name(SEMANTICS_FILE), message };
+                |message: String| Error::Semantics { path: path.with_file_name(SEMANTICS_FILE), message };
             let labelled: Vec<&str> =
                 entries.iter().filter(|e| e[2] == "switch").map(|e| e[0].as_str()).collect();
             if labelled.is_empty() {
@@ -531,7 +490,7 @@ fn parse_with(
                 };
                 match j.kind {
                     JointKind::Revolute { lower, upper } if upper <= lower => {
-                        return Err(LoadError::NoLimits { path: p(), joint: j.name.clone() })
+                        return Err(Error::NoLimits { path: p(), joint: j.name.clone() })
                     }
                     JointKind::Revolute { .. } | JointKind::Continuous => switches.push(j.name.clone()),
                     JointKind::Prismatic { .. } => report.prismatic_switches.push(link.to_string()),
@@ -553,7 +512,7 @@ fn parse_with(
         }
     };
     if switches.is_empty() {
-        return Err(LoadError::Structure {
+        return Err(Error::Structure {
             path: p(),
             message: "no revolute joint with a range to turn (and no semantics.txt naming the switches)"
                 .into(),
@@ -561,7 +520,7 @@ fn parse_with(
     }
     let obj = ArticulatedObject { name: name.to_string(), links, joints, switches, meshes };
     if obj.link_poses(|_| 0.0).len() != obj.links.len() {
-        return Err(LoadError::Structure {
+        return Err(Error::Structure {
             path: p(),
             message: "some links are not connected to the root".into(),
         });
@@ -571,10 +530,10 @@ fn parse_with(
 
 /// Round trip through the file form in memory: what the built-in suite does so that it runs on
 /// exactly what `gsl env export` writes.
-pub fn through_files(obj: &ArticulatedObject) -> Result<ArticulatedObject, LoadError> {
+pub fn through_files(obj: &ArticulatedObject) -> Result<ArticulatedObject, Error> {
     let files: BTreeMap<String, String> = export_files(obj).into_iter().collect();
     let path = PathBuf::from(format!("<builtin>/{}/{URDF_FILE}", obj.name));
     parse(&obj.name, &files[URDF_FILE], files.get(SEMANTICS_FILE).map(String::as_str), &path, |f| {
-        files.get(f).cloned().ok_or_else(|| MeshError::Read("no such file".into()))
+        files.get(f).cloned().ok_or_else(|| Error::MeshRead("no such file".into()))
     })
 }

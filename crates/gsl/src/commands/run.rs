@@ -143,7 +143,7 @@ fn locked<T>(dir: &Path, what: &str, open: impl FnOnce(&Path) -> Result<T>) -> R
     }
 }
 
-fn print_summary(s: &RunSummary) -> Result<(), crate::stdout::StdoutError> {
+fn print_summary(s: &RunSummary) -> Result<(), crate::Error> {
     let pct = crate::percent::percent;
     outln!(
         "generalist: mean {} median {} over {} variations",
