@@ -8,7 +8,6 @@
 use crate::Error;
 use gsl_partition::Points;
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Feature rows with their variation ids.
@@ -227,12 +226,9 @@ pub fn npy_bytes(n: usize, d: usize, data: &[f64]) -> std::io::Result<Vec<u8>> {
 
 /// Encodes ids as the sidecar CSV (`id` header, one id a line).
 pub fn ids_csv_bytes(ids: &[String]) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["id"]).expect("writing to memory");
-    for id in ids {
-        w.write_record([id]).expect("writing to memory");
+    #[derive(serde::Serialize)]
+    struct IdRow<'a> {
+        id: &'a str,
     }
-    let mut out = w.into_inner().expect("writing to memory");
-    out.flush().expect("writing to memory");
-    out
+    crate::fsio::csv_bytes(&ids.iter().map(|id| IdRow { id }).collect::<Vec<_>>())
 }

@@ -9,6 +9,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     gsl_io::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Every CSV table gsl writes (metrics.csv, table.csv, a features file's ids): csv + serde, one
+/// row per record, the header from the record's field names (so the header and the rows are
+/// one list, the struct's). Floats are written as `ryu` writes them (`1.0`, `1e-7`): they read
+/// back exactly.
+pub fn csv_bytes<T: serde::Serialize>(rows: &[T]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        w.serialize(row).expect("a CSV record of plain fields, written to memory");
+    }
+    w.into_inner().expect("writing to memory")
+}
+
+/// The header line of `T`'s table (with its newline), for a file that starts with no rows.
+pub fn csv_header<T: serde::Serialize + Default>() -> String {
+    let text = String::from_utf8(csv_bytes(&[T::default()])).expect("CSV of UTF-8 fields");
+    text.lines().next().unwrap_or_default().to_string() + "\n"
+}
+
+/// One row of `T`'s table without the header (with its newline), to append to a file.
+pub fn csv_row<T: serde::Serialize>(row: &T) -> String {
+    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+    w.serialize(row).expect("a CSV record of plain fields, written to memory");
+    String::from_utf8(w.into_inner().expect("writing to memory")).expect("CSV of UTF-8 fields")
+}
+
 /// Checks that a named output may be written: nothing there, or (with `force`) a regular file
 /// to replace. A directory, a device, a FIFO or a link is never replaced.
 pub fn check_output_file(path: &Path, force: bool) -> Result<()> {

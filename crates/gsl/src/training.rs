@@ -13,7 +13,6 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::pipeline::layout::METRICS_FILE;
-const METRICS_HEADER: &str = "update,steps,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second";
 
 /// The rows of a metrics.csv's text, read by column name, each with its line as written
 /// (`None` for a row that is not a whole, well-typed row).
@@ -33,33 +32,13 @@ pub fn metrics_rows(text: &str) -> Vec<(&str, Option<UpdateStats>)> {
         .collect()
 }
 
-fn metrics_row(s: &UpdateStats) -> String {
-    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.update,
-        s.steps,
-        s.episodes,
-        opt(s.mean_return),
-        opt(s.success_rate),
-        s.pg_loss,
-        s.v_loss,
-        s.entropy,
-        s.approx_kl,
-        s.clip_frac,
-        s.explained_variance,
-        s.epochs_run,
-        s.learning_rate,
-        s.samples_per_second
-    )
-}
 
 /// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
 /// its checkpoint), as one string, and those rows read. They must be whole: updates 1..=`upto`
 /// in order, each with every column, or the file was damaged and the run could not resume
 /// exactly (the plateau rule reads them).
 fn metrics_upto(path: &Path, upto: u64) -> Result<(String, Vec<UpdateStats>)> {
-    let mut out = format!("{METRICS_HEADER}\n");
+    let mut out = crate::fsio::csv_header::<UpdateStats>();
     let mut kept = Vec::new();
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
@@ -223,9 +202,7 @@ pub fn train_loop<E: Env + Send>(
         })?;
         // Metrics first: a kill before the checkpoint lands leaves a row that the resumed run
         // drops (metrics_upto) and writes again, identically.
-        let row = metrics_row(&stats);
-        metrics.push_str(&row);
-        metrics.push('\n');
+        metrics.push_str(&crate::fsio::csv_row(&stats));
         write_atomic(&metrics_path, metrics.as_bytes())?;
         tb.append(&stats)?;
         ppo.save(dir, task.clone())?;
@@ -408,7 +385,7 @@ mod tests {
     #[test]
     fn a_written_row_reads_back_as_the_same_stats() {
         // Every field distinct, so a value written under another column's name fails:
-        // metrics_row and METRICS_HEADER are two lists that must agree.
+        // the header and the row must name the same columns in the same order.
         let stats = UpdateStats {
             update: 3,
             steps: 12_000,
@@ -425,7 +402,7 @@ mod tests {
             learning_rate: 0.0003,
             samples_per_second: 950.5,
         };
-        let text = format!("{METRICS_HEADER}\n{}\n", metrics_row(&stats));
+        let text = String::from_utf8(crate::fsio::csv_bytes(&[&stats])).unwrap();
         assert_eq!(metrics_rows(&text)[0].1.as_ref(), Some(&stats));
     }
 
@@ -438,12 +415,12 @@ mod tests {
             success_rate: Some(0.5),
             ..Default::default()
         };
-        let text = format!("{METRICS_HEADER}\n{}\n1,2,3\n", metrics_row(&stats));
+        let text = String::from_utf8(crate::fsio::csv_bytes(&[&stats])).unwrap() + "1,2,3\n";
         let rows = metrics_rows(&text);
         assert_eq!(rows.len(), 2);
         let row = rows[0].1.as_ref().expect("a whole row");
         assert_eq!((row.update, row.steps, row.mean_return, row.success_rate), (1, 4000, None, Some(0.5)));
-        assert_eq!(rows[0].0, metrics_row(&stats));
+        assert_eq!(format!("{}\n", rows[0].0), crate::fsio::csv_row(&stats));
         assert!(rows[1].1.is_none(), "a short row is not a row");
         // Columns in another order are still found by name.
         let swapped = "steps,update,episodes,mean_return,success_rate,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_variance,epochs_run,learning_rate,samples_per_second\n8000,2,1,-3.5,,0,0,0,0,0,0,10,0.0003,100\n";

@@ -294,7 +294,7 @@ impl Run {
         let table = EvalTable::new(rows, mode);
         std::fs::create_dir_all(self.phase_dir(name))?;
         write_json(&path, &table)?;
-        write_atomic(&self.phase_dir(name).join(TABLE_CSV), table_csv(&table, &self.suite).as_bytes())?;
+        write_atomic(&self.phase_dir(name).join(TABLE_CSV), &table_csv(&table, &self.suite))?;
         self.mark_done(name)?;
         for (m, s) in [("deterministic", &table.stats_deterministic), ("stochastic", &table.stats_stochastic)]
         {
@@ -330,24 +330,32 @@ fn check_feature_file(cfg: &RunConfig, suite: &FaucetSuite) -> Result<()> {
     crate::feature_file::rows_for(&cfg.partition.features, &ids).context("[partition] features").map(|_| ())
 }
 
-fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> String {
-    let mut s = String::from(
-        "variation,id,family,episodes,success_rate,mean_return,success_deterministic,success_stochastic\n",
-    );
-    let opt = |m: Option<crate::training::ModeEval>| m.map_or(String::new(), |m| m.success_rate.to_string());
-    for r in &t.rows {
-        let family = suite.variations[r.variation].info.as_ref().map_or("", |i| i.family.name());
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
-            r.variation,
-            r.id,
-            family,
-            r.episodes,
-            r.success_rate,
-            r.mean_return,
-            opt(r.deterministic),
-            opt(r.stochastic)
-        ));
+/// Table 1 as CSV: a row per variation (its family empty for a folder's objects).
+fn table_csv(t: &EvalTable, suite: &FaucetSuite) -> Vec<u8> {
+    #[derive(serde::Serialize)]
+    struct Row<'a> {
+        variation: usize,
+        id: &'a str,
+        family: &'a str,
+        episodes: u64,
+        success_rate: f64,
+        mean_return: f64,
+        success_deterministic: Option<f64>,
+        success_stochastic: Option<f64>,
     }
-    s
+    let rows: Vec<Row> = t
+        .rows
+        .iter()
+        .map(|r| Row {
+            variation: r.variation,
+            id: &r.id,
+            family: suite.variations[r.variation].info.as_ref().map_or("", |i| i.family.name()),
+            episodes: r.episodes,
+            success_rate: r.success_rate,
+            mean_return: r.mean_return,
+            success_deterministic: r.deterministic.map(|m| m.success_rate),
+            success_stochastic: r.stochastic.map(|m| m.success_rate),
+        })
+        .collect();
+    crate::fsio::csv_bytes(&rows)
 }
