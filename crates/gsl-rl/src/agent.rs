@@ -1,8 +1,8 @@
 //! The actor-critic: a Gaussian policy (MLP mean, state-independent log-std) and a separate
 //! value MLP, with the observation normaliser, all parameters in one flat vector.
 
-use crate::mlp::{Cache, Mlp};
 use crate::normalizer::RunningNorm;
+use gsl_nn::mlp::{Cache, Mlp};
 use rand::Rng;
 
 pub const LOG_2PI: f32 = 1.837_877_1;

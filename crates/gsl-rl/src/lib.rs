@@ -5,7 +5,6 @@ pub mod agent;
 pub mod checkpoint;
 pub mod dapg;
 pub mod error;
-pub mod mlp;
 pub mod normalizer;
 pub mod ppo;
 

@@ -4,10 +4,10 @@
 
 use crate::agent::Agent;
 use crate::error::{require, Error};
-use crate::mlp::Cache;
 use gsl_env_api::{Env, EpisodeStats, VecEnv};
 use gsl_nn::adam::{clip_factor, Adam};
 use gsl_nn::kernels::sum_squares;
+use gsl_nn::mlp::Cache;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

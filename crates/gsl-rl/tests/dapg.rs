@@ -67,7 +67,7 @@ fn dapg_gradient_is_ppo_gradient_plus_weighted_demo_gradient() {
     let nll = |params: &[f32]| -> f64 {
         let mut a = agent.clone();
         a.params.copy_from_slice(params);
-        let mut cache = gsl_rl::mlp::Cache::default();
+        let mut cache = gsl_nn::mlp::Cache::default();
         a.mean(&obs, rows.len(), &mut cache);
         let means = cache.output().to_vec();
         let lp: f64 = rows

@@ -4,7 +4,7 @@
 //! `ppo_continuous_action.py`; ManiSkill2-Learn's DAPG term). The MLP's own backward pass has its
 //! own test; what this pins is every loss term, its sign, its batch and its scale.
 
-use gsl_rl::mlp::Cache;
+use gsl_nn::mlp::Cache;
 use gsl_rl::{DemoBatch, Ppo, PpoConfig, Rollout, Workspace};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

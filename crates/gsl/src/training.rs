@@ -32,7 +32,6 @@ pub fn metrics_rows(text: &str) -> Vec<(&str, Option<UpdateStats>)> {
         .collect()
 }
 
-
 /// Keeps the header and the rows of updates ≤ `upto` (a resumed run rewrites what came after
 /// its checkpoint), as one string, and those rows read. They must be whole: updates 1..=`upto`
 /// in order, each with every column, or the file was damaged and the run could not resume

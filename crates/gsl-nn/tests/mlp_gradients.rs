@@ -1,7 +1,7 @@
 //! The hand-written MLP against an independent f64 implementation: forward values, and
 //! backward gradients against central finite differences.
 
-use gsl_rl::mlp::{orthogonal, Cache, Mlp};
+use gsl_nn::mlp::{orthogonal, Cache, Mlp};
 use rand::{Rng, SeedableRng};
 
 /// Plain-loop f64 forward pass over the same flat parameter layout ([in × out] weights, then bias).

@@ -5,9 +5,9 @@
 //! (40→256→256→8, batch 400): one fused pass here is three GEMMs forward and five backward,
 //! with no graph, no allocation per op, and parameters in one flat buffer that Adam, gradient
 //! clipping and checkpoints treat as a single vector. Gradients are checked against finite
-//! differences of an independent f64 implementation (tests/gradients.rs).
+//! differences of an independent f64 implementation (tests/mlp_gradients.rs).
 
-use gsl_nn::kernels;
+use crate::kernels;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
