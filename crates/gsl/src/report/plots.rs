@@ -357,8 +357,7 @@ pub fn experiment_plot(path: &Path, res: &crate::pipeline::experiment::Experimen
     register_font();
     let tmp = path.with_extension("tmp.png");
     // A fine-tune control shares its specialists with the arm it controls: not an arm here.
-    let arms: Vec<_> =
-        res.arms.iter().filter(|a| !a.arm.ends_with(crate::pipeline::experiment::CONTROL_SUFFIX)).collect();
+    let arms: Vec<_> = res.arms.iter().filter(|a| !a.arm.control).collect();
     let n = arms.len().max(1);
     let name = |a: &crate::pipeline::experiment::ArmSummary| {
         format!("{} ({} seed{})", a.arm, a.seeds, if a.seeds == 1 { "" } else { "s" })

@@ -75,3 +75,76 @@ impl std::fmt::Display for Arm {
         }
     }
 }
+
+/// Suffix of an arm's phase-2 control in its name (the same fine-tune with the demo term off).
+pub const CONTROL_SUFFIX: &str = ".ppo-finetune";
+
+/// An arm as an experiment runs it: the arm itself, or its phase-2 control. Records, summaries
+/// and tables carry this value; its name (the arm's, plus [`CONTROL_SUFFIX`] for the control)
+/// appears only in files, folder names and markdown, and is what the JSON records hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct ArmRun {
+    pub arm: Arm,
+    pub control: bool,
+}
+
+impl ArmRun {
+    /// The arm itself (not its control).
+    pub fn of(arm: Arm) -> ArmRun {
+        ArmRun { arm, control: false }
+    }
+
+    /// The arm's phase-2 control.
+    pub fn control_of(arm: Arm) -> ArmRun {
+        ArmRun { arm, control: true }
+    }
+}
+
+impl std::str::FromStr for ArmRun {
+    type Err = anyhow::Error;
+    fn from_str(s: &str) -> anyhow::Result<ArmRun> {
+        match s.strip_suffix(CONTROL_SUFFIX) {
+            Some(arm) => Ok(ArmRun::control_of(arm.parse()?)),
+            None => Ok(ArmRun::of(s.parse()?)),
+        }
+    }
+}
+
+impl TryFrom<String> for ArmRun {
+    type Error = anyhow::Error;
+    fn try_from(s: String) -> anyhow::Result<ArmRun> {
+        s.parse()
+    }
+}
+
+impl From<ArmRun> for String {
+    fn from(a: ArmRun) -> String {
+        a.to_string()
+    }
+}
+
+impl std::fmt::Display for ArmRun {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}{}", self.arm, if self.control { CONTROL_SUFFIX } else { "" })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arm_runs_round_trip_through_their_names() {
+        for name in ["random-4", "balanced-greedy-8", "oracle-3", "continued-all-2", "kmeans-4.ppo-finetune"]
+        {
+            let a: ArmRun = name.parse().unwrap();
+            assert_eq!(a.to_string(), name);
+            assert_eq!(serde_json::to_string(&a).unwrap(), format!("\"{name}\""));
+            assert_eq!(serde_json::from_str::<ArmRun>(&format!("\"{name}\"")).unwrap(), a);
+        }
+        assert!("kmeans-4.ppo-finetune".parse::<ArmRun>().unwrap().control);
+        assert!(serde_json::from_str::<ArmRun>("\"random\"").is_err());
+        assert!(".ppo-finetune".parse::<ArmRun>().is_err());
+    }
+}

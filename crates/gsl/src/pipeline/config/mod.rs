@@ -5,7 +5,7 @@ mod arm;
 mod sections;
 mod toml_layers;
 
-pub use arm::{Arm, Scope};
+pub use arm::{Arm, ArmRun, Scope};
 pub use sections::*;
 pub use toml_layers::*;
 

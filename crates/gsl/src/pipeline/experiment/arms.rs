@@ -5,7 +5,7 @@ use super::records::*;
 use super::summary::write_tables;
 use crate::features::Encoder;
 use crate::fsio::{read_json, write_atomic, write_json};
-use crate::pipeline::config::{Arm, ExecutorKind, GroupsFrom, RunConfig, Scope};
+use crate::pipeline::config::{Arm, ArmRun, ExecutorKind, GroupsFrom, RunConfig, Scope};
 use crate::pipeline::layout::DONE_FILE;
 use crate::pipeline::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
 use crate::pipeline::layout::{
@@ -303,7 +303,7 @@ fn trained_steps(phase: &Path) -> Result<u64> {
 
 /// An arm's folder and record name: the arm, or for its phase-2 control the arm + suffix.
 fn arm_name(arm: Arm, control: bool) -> String {
-    format!("{arm}{}", if control { CONTROL_SUFFIX } else { "" })
+    ArmRun { arm, control }.to_string()
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -360,13 +360,14 @@ fn run_arm(
         }
         _ => run.execute_with(finetune).map(|_| ()),
     })?;
-    let rec = arm_record(&run, &name, arm, s, wall_s, finetune)?;
+    let rec = arm_record(&run, ArmRun { arm, control }, s, wall_s, finetune)?;
     std::fs::create_dir_all(path.parent().expect("has a parent"))?;
     write_json(&path, &rec)
 }
 
 /// The arm's record from its finished run directory.
-fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bool) -> Result<ArmRecord> {
+fn arm_record(run: &Run, who: ArmRun, s: u64, wall_s: f64, finetune: bool) -> Result<ArmRecord> {
+    let arm = who.arm;
     let n = run.suite.len();
     let eval: EvalTable =
         read_checked(&run.phase_dir(Phase::Eval).join(TABLE_FILE), |t: &EvalTable| t.check(Some(n)))?;
@@ -431,7 +432,7 @@ fn arm_record(run: &Run, name: &str, arm: Arm, s: u64, wall_s: f64, finetune: bo
         _ => run.cfg.specialist.steps,
     };
     Ok(ArmRecord {
-        arm: name.to_string(),
+        arm: who,
         seed: s,
         root_seed: run.cfg.seed,
         grouping,

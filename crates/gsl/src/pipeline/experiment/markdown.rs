@@ -2,7 +2,7 @@
 
 use super::records::*;
 use crate::percent::points as pct;
-use crate::pipeline::config::{RunConfig, Selection};
+use crate::pipeline::config::{ArmRun, RunConfig, Selection};
 use crate::pipeline::stats::Interval;
 use crate::pipeline::SuccessStats;
 use std::fmt::Write as _;
@@ -154,7 +154,7 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         let both = |m: &Modes| format!("{} / {}", pct(m.deterministic), pct(m.stochastic));
         for r in &res.finetune {
             s.push_str(&md_row([
-                r.arm.clone(),
+                r.arm.to_string(),
                 r.seed.to_string(),
                 both(&r.specialists),
                 both(&r.finetuned),
@@ -187,7 +187,12 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         );
     }
     // Per faucet: the mean over the seeds that selected it, for the arms of every seed.
-    let headline: Vec<&String> = e.arms.iter().filter(|a| res.records.iter().any(|r| &r.arm == *a)).collect();
+    let headline: Vec<ArmRun> = e
+        .arms
+        .iter()
+        .filter_map(|n| n.parse().ok().map(ArmRun::of))
+        .filter(|a| res.records.iter().any(|r| r.arm == *a))
+        .collect();
     let mut ids: Vec<(String, Option<String>)> =
         res.records.iter().flat_map(|r| r.faucets.iter().map(|f| (f.id.clone(), f.family.clone()))).collect();
     ids.sort();
@@ -200,7 +205,7 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
     s.push_str(&"---|".repeat(headline.len()));
     s.push('\n');
     for (id, family) in &ids {
-        let mean_of = |arm: &str, f: &dyn Fn(&FaucetScore) -> f64| -> Option<f64> {
+        let mean_of = |arm: ArmRun, f: &dyn Fn(&FaucetScore) -> f64| -> Option<f64> {
             let v: Vec<f64> = res
                 .records
                 .iter()
@@ -210,14 +215,14 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
             (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
         };
         let seeds = res.generalists.iter().filter(|g| g.selected.contains(id)).count();
-        let gen = headline.first().and_then(|a| mean_of(a, &|x| x.generalist.deterministic));
+        let gen = headline.first().and_then(|&a| mean_of(a, &|x| x.generalist.deterministic));
         let _ = write!(
             s,
             "| {id} | {} | {seeds} | {} |",
             family.as_deref().unwrap_or("-"),
             gen.map_or("-".into(), pct)
         );
-        for a in &headline {
+        for &a in &headline {
             let _ = write!(s, " {} |", mean_of(a, &|x| x.specialist.deterministic).map_or("-".into(), pct));
         }
         s.push('\n');

@@ -1,13 +1,11 @@
 //! The experiment's records: what each finished generalist and arm writes under `results/`, and
 //! the summaries built from them.
 
+use crate::pipeline::config::ArmRun;
 use crate::pipeline::stats::Interval;
 use crate::pipeline::SuccessStats;
 use crate::training::VariationEval;
 use serde::{Deserialize, Serialize};
-
-/// Suffix of the phase-2 control arm (the same fine-tune with the demo term off).
-pub const CONTROL_SUFFIX: &str = ".ppo-finetune";
 
 /// Success in both evaluation modes (same episode seeds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -65,7 +63,7 @@ pub struct FaucetScore {
 /// One arm and seed: `results/<arm>/seed-<s>.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ArmRecord {
-    pub arm: String,
+    pub arm: ArmRun,
     pub seed: u64,
     pub root_seed: u64,
     /// How the groups were made (method and features, or the oracle's rule).
@@ -114,7 +112,7 @@ pub struct ExperimentResults {
 /// generalist kept, there and over every faucet.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FinetuneRow {
-    pub arm: String,
+    pub arm: ArmRun,
     pub seed: u64,
     pub specialists: Modes,
     pub finetuned: Modes,
@@ -138,7 +136,7 @@ pub struct Prediction {
 /// An arm's intervals over its seeds and selected faucets.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ArmSummary {
-    pub arm: String,
+    pub arm: ArmRun,
     pub seeds: usize,
     pub steps_total: u64,
     pub generalist: Option<Interval>,
@@ -155,8 +153,8 @@ pub struct ArmSummary {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Difference {
     pub name: String,
-    pub a: String,
-    pub b: String,
+    pub a: ArmRun,
+    pub b: ArmRun,
     /// "specialists" or "fine-tuned".
     pub stage: String,
     pub deterministic: Option<Interval>,

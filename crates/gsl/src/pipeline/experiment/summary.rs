@@ -4,10 +4,11 @@
 use super::markdown::markdown;
 use super::records::*;
 use crate::fsio::{read_json, write_atomic, write_json};
-use crate::pipeline::config::{Arm, RunConfig};
+use crate::pipeline::config::{Arm, ArmRun, RunConfig, Scope};
 use crate::pipeline::layout::{self, is_experiment_record, GENERALIST_RECORDS};
 use crate::pipeline::stats::{bootstrap, paired, pearson, spearman, Cell, Interval, Statistic, RESAMPLES};
 use anyhow::{Context, Result};
+use gsl_partition::Method;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -98,23 +99,26 @@ fn interval(c: &[Cell], stat: Statistic, name: &str) -> Option<Interval> {
     (!c.is_empty()).then(|| bootstrap(c, stat, RESAMPLES, interval_seed(name)))
 }
 
-/// The arms in the order the config lists them, then any others found.
-fn arm_names(cfg: &RunConfig, records: &[ArmRecord]) -> Vec<String> {
-    let mut names: Vec<String> = Vec::new();
+/// The arms in the order the config lists them (each control after its arm), then any others
+/// found.
+fn arm_order(cfg: &RunConfig, records: &[ArmRecord]) -> Vec<ArmRun> {
+    let mut order: Vec<ArmRun> = Vec::new();
     let e = &cfg.experiment;
-    for a in e.arms.iter().chain(&e.one_seed_arms) {
-        names.push(a.clone());
-        if e.finetune_control.contains(a) {
-            names.push(format!("{a}{CONTROL_SUFFIX}"));
+    let parsed = |names: &[String]| names.iter().filter_map(|n| n.parse::<Arm>().ok()).collect::<Vec<_>>();
+    let controls = parsed(&e.finetune_control);
+    for a in parsed(&e.arms).into_iter().chain(parsed(&e.one_seed_arms)) {
+        order.push(ArmRun::of(a));
+        if controls.contains(&a) {
+            order.push(ArmRun::control_of(a));
         }
     }
     for r in records {
-        if !names.contains(&r.arm) {
-            names.push(r.arm.clone());
+        if !order.contains(&r.arm) {
+            order.push(r.arm);
         }
     }
-    names.retain(|n| records.iter().any(|r| &r.arm == n));
-    names
+    order.retain(|a| records.iter().any(|r| r.arm == *a));
+    order
 }
 
 pub fn summarise(
@@ -122,16 +126,16 @@ pub fn summarise(
     generalists: Vec<GeneralistRecord>,
     mut records: Vec<ArmRecord>,
 ) -> ExperimentResults {
-    let order = arm_names(cfg, &records);
-    records.sort_by_key(|r| (order.iter().position(|n| *n == r.arm), r.seed));
-    let of = |name: &str| records.iter().filter(|r| r.arm == name).collect::<Vec<_>>();
+    let order = arm_order(cfg, &records);
+    records.sort_by_key(|r| (order.iter().position(|a| *a == r.arm), r.seed));
+    let of = |arm: ArmRun| records.iter().filter(|r| r.arm == arm).collect::<Vec<_>>();
     let mut arms = Vec::new();
-    for name in arm_names(cfg, &records) {
-        let rs = of(&name);
+    for arm in order {
+        let rs = of(arm);
         let iv =
             |stage, det, stat| interval(&cells(&rs, stage, det), stat, &format!("{stage:?}/{det}/{stat:?}"));
         arms.push(ArmSummary {
-            arm: name.clone(),
+            arm,
             seeds: rs.len(),
             steps_total: rs.first().map_or(0, |r| r.steps_total),
             generalist: iv(Stage::Generalist, true, Statistic::Mean),
@@ -146,118 +150,88 @@ pub fn summarise(
     }
     // The comparisons the issue asks for, at the config's k; the paper's Table 2 beside them.
     let k = cfg.partition.k;
+    let part = |method: Method, k: usize| ArmRun::of(Arm::Partition { method, k });
     let (pcd, rnd, rnd2) =
-        (format!("balanced-greedy-{k}"), format!("random-{k}"), format!("random-{}", 2 * k));
+        (part(Method::BalancedGreedy, k), part(Method::Random, k), part(Method::Random, 2 * k));
+    let continued = ArmRun::of(Arm::Continued { scope: Scope::Selected, k });
     let paper = |v: f64| (k == 4).then_some(v);
     // Against each continued generalist, the best GSL arm of its budget (kb specialists, the
     // same kb × specialist steps): the arm a user would pick, chosen among the arms run on every
     // seed the continued arm was (so an arm of easier seeds only cannot win), by its mean on
     // those cells.
-    let best_against = |continued: &str, kb: usize| -> Option<String> {
+    let best_against = |continued: ArmRun, kb: usize| -> Option<ArmRun> {
         let c = cells(&of(continued), Stage::Specialists, true);
         if c.is_empty() {
             return None;
         }
         let seeds: std::collections::BTreeSet<u64> = c.iter().map(|x| x.seed).collect();
         arms.iter()
-            .filter(|a| {
-                a.arm.parse::<Arm>().is_ok_and(|arm| !matches!(arm, Arm::Continued { .. }) && arm.k() == kb)
-            })
+            .filter(|a| !a.arm.control && !matches!(a.arm.arm, Arm::Continued { .. }) && a.arm.arm.k() == kb)
             .filter_map(|a| {
-                let mine: Vec<Cell> = cells(&of(&a.arm), Stage::Specialists, true)
+                let mine: Vec<Cell> = cells(&of(a.arm), Stage::Specialists, true)
                     .into_iter()
                     .filter(|x| seeds.contains(&x.seed))
                     .collect();
                 let covered: std::collections::BTreeSet<u64> = mine.iter().map(|x| x.seed).collect();
                 (covered == seeds)
-                    .then(|| (a.arm.clone(), mine.iter().map(|x| x.value).sum::<f64>() / mine.len() as f64))
+                    .then(|| (a.arm, mine.iter().map(|x| x.value).sum::<f64>() / mine.len() as f64))
             })
             .max_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(n, _)| n)
     };
-    let mut pairs: Vec<(String, String, String, Stage, Option<f64>)> = vec![
-        (format!("PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Specialists, paper(0.827 - 0.756)),
-        (
-            format!("PCD-{k} − random-{}", 2 * k),
-            pcd.clone(),
-            rnd2.clone(),
-            Stage::Specialists,
-            paper(0.827 - 0.834),
-        ),
-        (
-            format!("random-{} − random-{k}", 2 * k),
-            rnd2.clone(),
-            rnd.clone(),
-            Stage::Specialists,
-            paper(0.834 - 0.756),
-        ),
+    let mut pairs: Vec<(String, ArmRun, ArmRun, Stage, Option<f64>)> = vec![
+        (format!("PCD-{k} − {rnd}"), pcd, rnd, Stage::Specialists, paper(0.827 - 0.756)),
+        (format!("PCD-{k} − {rnd2}"), pcd, rnd2, Stage::Specialists, paper(0.827 - 0.834)),
+        (format!("{rnd2} − {rnd}"), rnd2, rnd, Stage::Specialists, paper(0.834 - 0.756)),
         (
             "balanced − vanilla k-means".into(),
-            pcd.clone(),
-            format!("kmeans-{k}"),
+            pcd,
+            part(Method::KMeans, k),
             Stage::Specialists,
             paper(0.827 - 0.758),
         ),
         (
             "balanced-optimal − balanced-greedy".into(),
-            format!("balanced-optimal-{k}"),
-            pcd.clone(),
+            part(Method::BalancedOptimal, k),
+            pcd,
             Stage::Specialists,
             None,
         ),
-        (format!("oracle-{k} − random-{k}"), format!("oracle-{k}"), rnd.clone(), Stage::Specialists, None),
+        (format!("oracle-{k} − {rnd}"), ArmRun::of(Arm::Oracle { k }), rnd, Stage::Specialists, None),
         (
             format!("PCD-{k} − shape-hist-{k}"),
-            pcd.clone(),
-            format!("shape-hist-{k}"),
+            pcd,
+            ArmRun::of(Arm::ShapeHist { k }),
             Stage::Specialists,
             None,
         ),
     ];
     // The paper's method against the rival explanation (more samples, no specialists).
-    pairs.push((
-        format!("PCD-{k} − continued-selected-{k}"),
-        pcd.clone(),
-        format!("continued-selected-{k}"),
-        Stage::Specialists,
-        None,
-    ));
+    pairs.push((format!("PCD-{k} − {continued}"), pcd, continued, Stage::Specialists, None));
     for c in &arms {
-        if let Ok(Arm::Continued { k: kb, .. }) = c.arm.parse::<Arm>() {
-            if let Some(b) = best_against(&c.arm, kb) {
-                pairs.push((
-                    format!("best GSL arm ({b}) − {}", c.arm),
-                    b,
-                    c.arm.clone(),
-                    Stage::Specialists,
-                    None,
-                ));
+        if let ArmRun { arm: Arm::Continued { k: kb, .. }, control: false } = c.arm {
+            if let Some(b) = best_against(c.arm, kb) {
+                pairs.push((format!("best GSL arm ({b}) − {}", c.arm), b, c.arm, Stage::Specialists, None));
             }
         }
     }
     pairs.extend([
-        (format!("fine-tuned: PCD-{k} − random-{k}"), pcd.clone(), rnd.clone(), Stage::Finetuned, None),
-        (format!("fine-tuned: PCD-{k} − random-{}", 2 * k), pcd.clone(), rnd2, Stage::Finetuned, None),
-        (
-            format!("fine-tuned: PCD-{k} − continued-selected-{k}"),
-            pcd.clone(),
-            format!("continued-selected-{k}"),
-            Stage::Finetuned,
-            None,
-        ),
+        (format!("fine-tuned: PCD-{k} − {rnd}"), pcd, rnd, Stage::Finetuned, None),
+        (format!("fine-tuned: PCD-{k} − {rnd2}"), pcd, rnd2, Stage::Finetuned, None),
+        (format!("fine-tuned: PCD-{k} − {continued}"), pcd, continued, Stage::Finetuned, None),
     ]);
-    for a in &cfg.experiment.finetune_control {
+    for a in cfg.experiment.finetune_control.iter().filter_map(|n| n.parse::<Arm>().ok()) {
         pairs.push((
             format!("fine-tuned {a}: DAPG − the same steps without demos (λ0 = 0)"),
-            a.clone(),
-            format!("{a}{CONTROL_SUFFIX}"),
+            ArmRun::of(a),
+            ArmRun::control_of(a),
             Stage::Finetuned,
             None,
         ));
     }
     let mut differences = Vec::new();
     for (name, a, b, stage, paper) in pairs {
-        let (ra, rb) = (of(&a), of(&b));
+        let (ra, rb) = (of(a), of(b));
         if ra.is_empty() || rb.is_empty() {
             continue;
         }
@@ -297,13 +271,13 @@ fn phase2(records: &[ArmRecord]) -> (Vec<FinetuneRow>, Option<Prediction>) {
             continue;
         };
         rows.push(FinetuneRow {
-            arm: r.arm.clone(),
+            arm: r.arm,
             seed: r.seed,
             specialists,
             finetuned,
             finetuned_all: r.finetuned_all,
         });
-        if r.arm.ends_with(CONTROL_SUFFIX) {
+        if r.arm.control {
             continue;
         }
         means.push((specialists.deterministic, finetuned.deterministic));
@@ -343,7 +317,7 @@ mod tests {
     fn record(arm: &str, k: usize, success: &[f64]) -> ArmRecord {
         let modes = |v: f64| Modes { deterministic: v, stochastic: v };
         ArmRecord {
-            arm: arm.into(),
+            arm: arm.parse().unwrap(),
             seed: 0,
             root_seed: 0,
             grouping: "test".into(),
@@ -431,7 +405,7 @@ mod tests {
         ];
         let (rows, p) = phase2(&records);
         assert_eq!(
-            rows.iter().map(|r| r.arm.as_str()).collect::<Vec<_>>(),
+            rows.iter().map(|r| r.arm.to_string()).collect::<Vec<_>>(),
             ["random-4", "balanced-greedy-4", "balanced-greedy-4.ppo-finetune"]
         );
         let p = p.unwrap();
