@@ -248,6 +248,41 @@ impl Ppo {
     }
 
     /// Errors unless this policy fits an environment of these sizes.
+    /// Checks that a loaded checkpoint was made by `cfg` and `seed`, the run's own: a resume
+    /// trains on with the run's config, and the checkpoint's copy of it must agree (the first
+    /// key that differs is named). Without this a checkpoint from another config would resume
+    /// silently under its own learning rate, clip or sizes.
+    pub fn check_made_by(&self, dir: &Path, cfg: &PpoConfig, seed: u64) -> Result<(), Error> {
+        let mismatch = |key: String, checkpoint: String, config: String| Error::NotMadeBy {
+            path: dir.to_owned(),
+            key,
+            checkpoint,
+            config,
+        };
+        if self.seed != seed {
+            return Err(mismatch("seed".into(), self.seed.to_string(), seed.to_string()));
+        }
+        if self.cfg == *cfg {
+            return Ok(());
+        }
+        // Through JSON text, so an f32 shows as written (0.0003), not widened to f64.
+        let as_map = |c: &PpoConfig| match serde_json::to_string(c)
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t))
+        {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => serde_json::Map::new(),
+        };
+        let (mine, theirs) = (as_map(&self.cfg), as_map(cfg));
+        let (key, a, b) = mine
+            .iter()
+            .find(|(k, v)| theirs.get(*k) != Some(*v))
+            .map(|(k, v)| {
+                (k.clone(), v.to_string(), theirs.get(k).map_or("nothing".into(), |v| v.to_string()))
+            })
+            .unwrap_or_else(|| ("[ppo]".into(), format!("{:?}", self.cfg), format!("{cfg:?}")));
+        Err(mismatch(key, a, b))
+    }
+
     pub fn check_dims(&self, dir: &Path, obs_dim: usize, act_dim: usize) -> Result<(), Error> {
         let (o, a) = (self.agent.obs_dim(), self.agent.act_dim());
         if (o, a) != (obs_dim, act_dim) {
@@ -311,6 +346,26 @@ mod tests {
         std::fs::write(&path, &edited).unwrap();
         let e = error_of(dir.path());
         assert!(e.contains("no checksum"), "{e}");
+    }
+
+    #[test]
+    fn a_resume_names_the_first_setting_its_checkpoint_disagrees_with() {
+        let (dir, _, _) = saved();
+        let (ppo, _) = Ppo::load(dir.path()).unwrap();
+        let made = PpoConfig { hidden: vec![8], ..PpoConfig::default() };
+        ppo.check_made_by(dir.path(), &made, 7).unwrap();
+        let other = PpoConfig { learning_rate: 1e-3, ..made.clone() };
+        match ppo.check_made_by(dir.path(), &other, 7) {
+            Err(Error::NotMadeBy { key, checkpoint, config, .. }) => {
+                assert_eq!(
+                    (key.as_str(), checkpoint.as_str(), config.as_str()),
+                    ("learning_rate", "0.0003", "0.001")
+                )
+            }
+            other => panic!("not refused by key: {other:?}"),
+        }
+        let e = ppo.check_made_by(dir.path(), &made, 8).unwrap_err().to_string();
+        assert!(e.contains("seed = 7") && e.contains("seed = 8"), "{e}");
     }
 
     fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {

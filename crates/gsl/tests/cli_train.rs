@@ -151,6 +151,17 @@ fn bad_input_is_a_clear_error() {
         ]),
         &["made by another config"],
     );
+    // The run's config.toml edited by hand after the checkpoint: the resume trains on with the
+    // run's config, so the checkpoint made by the old one is refused, naming the setting.
+    let saved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    let edited = saved.replace("learning_rate = 0.0003", "learning_rate = 0.001");
+    assert_ne!(edited, saved, "the saved config has the default learning rate:\n{saved}");
+    std::fs::write(run.join("config.toml"), edited).unwrap();
+    err(
+        gsl(&["train", "--env", "pendulum", "--out", p(&run), "--resume", "--steps", "800"]),
+        &["checkpoint was trained with learning_rate = 0.0003", "learning_rate = 0.001"],
+    );
+    std::fs::write(run.join("config.toml"), saved).unwrap();
     // Training into a directory that already holds a run without --resume.
     err(gsl(&["train", "--env", "pendulum", "--out", p(&run)]), &["already holds a run"]);
 }

@@ -210,6 +210,7 @@ fn start(args: &TrainArgs, cfg: &TrainConfig, obs: usize, act: usize, bound: f32
         if ppo.seed != args.seed {
             bail!("{} was trained with --seed {}, not {}", args.out.display(), ppo.seed, args.seed);
         }
+        ppo.check_made_by(&args.out, &cfg.ppo, args.seed)?;
         Ok(ppo)
     } else {
         Ok(Ppo::new(cfg.ppo.clone(), obs, act, bound, args.seed)?)

@@ -229,6 +229,7 @@ impl Run {
                 self.progress.warn(&format!("warning: {name}: {e}; resuming from the checkpoint before it"));
             }
             ppo.check_dims(&dir, venv.obs_dim(), venv.action_dim())?;
+            ppo.check_made_by(&dir, &self.cfg.ppo, seed)?;
             self.progress
                 .say(&format!("{name}: resuming at step {} (update {})", ppo.global_step, ppo.update));
             ppo

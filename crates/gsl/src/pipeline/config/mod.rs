@@ -167,11 +167,7 @@ impl RunConfig {
     /// The suite can yield k variations for the specialists under the selection rule.
     pub fn check_suite(&self, suite: &FaucetSuite) -> Result<()> {
         let n = suite.len();
-        let (most, rule) = match self.partition.selection {
-            Selection::All => (n, "selection = \"all\" takes all of them"),
-            Selection::BelowMedian => (n / 2, "at most half of them can be below the median"),
-            Selection::LowerHalf => (n / 2, "the lower half is half of them"),
-        };
+        let (most, rule) = self.partition.selection.most(n);
         if most < self.partition.k {
             let from = if self.suite.objects.as_os_str().is_empty() {
                 "the generated suite".to_string()
@@ -254,10 +250,7 @@ impl RunConfig {
         if self.suite.objects.as_os_str().is_empty() {
             // The generated suite's size is known now: check k against what the selection yields.
             let n = self.suite.size;
-            let most = match self.partition.selection {
-                Selection::All => n,
-                Selection::BelowMedian | Selection::LowerHalf => n / 2,
-            };
+            let (most, _) = self.partition.selection.most(n);
             if most < self.partition.k {
                 bail!(
                     "[partition] k = {} is more than the {most} variations selection = {} can give from [suite] size = {n}",

@@ -33,6 +33,19 @@ pub enum Selection {
     All,
 }
 
+impl Selection {
+    /// The most variations this rule can select from `n`, and why, in words: the one bound
+    /// `[partition] k` is checked against (at load for a generated suite, whose size is known,
+    /// and when an objects folder is loaded).
+    pub fn most(self, n: usize) -> (usize, &'static str) {
+        match self {
+            Selection::All => (n, "selection = \"all\" takes all of them"),
+            Selection::BelowMedian => (n / 2, "at most half of them can be below the median"),
+            Selection::LowerHalf => (n / 2, "the lower half is half of them"),
+        }
+    }
+}
+
 /// Where the specialists' groups come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
