@@ -1,6 +1,6 @@
 //! `gsl run`: the whole GSL-PCD pipeline in a run directory, resumable at any point.
 
-use crate::pipeline::config::{ExecutorKind, Preset, RunConfig};
+use crate::pipeline::config::{load_settings, ExecutorKind, Preset, RunConfig};
 use crate::pipeline::layout;
 use crate::pipeline::lock::DirLock;
 use crate::pipeline::progress::Progress;
@@ -49,13 +49,7 @@ impl RunArgs {
         }
         let base = RunConfig::preset(self.preset.unwrap_or(Preset::Quick));
         // The file's keys, then the flags' over them, then both over the preset.
-        let mut user = match &self.config {
-            Some(p) => crate::pipeline::config::read_toml(p)?,
-            None => toml::Table::new(),
-        };
-        crate::pipeline::config::merge_toml(&mut user, self.task.overlay()?);
-        let what = self.config.as_ref().map_or("flags".to_string(), |p| p.display().to_string());
-        let mut cfg = RunConfig::table_over(base, user).with_context(|| what)?;
+        let mut cfg = load_settings(&base, self.config.as_deref(), self.task.overlay()?)?;
         if let Some(s) = self.seed {
             cfg.seed = s;
         }

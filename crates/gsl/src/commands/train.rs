@@ -3,7 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
-use crate::pipeline::config::{layered, legacy_task_agent, merge_toml, parse_toml, read_toml};
+use crate::pipeline::config::{legacy_task_agent, load_settings, Settings};
 use crate::pipeline::layout::{self, CONFIG_FILE};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
@@ -45,27 +45,24 @@ impl TrainConfig {
     /// Reads a TOML file (if any) over the env's defaults, the task flags over both; unknown
     /// keys are errors naming the key.
     pub fn load(path: Option<&Path>, env: EnvName, task: &super::env::TaskArgs) -> Result<TrainConfig> {
-        let mut user = match path {
-            Some(path) => read_toml(path)?,
-            None => toml::Table::new(),
-        };
-        merge_toml(&mut user, task.overlay()?);
-        let what = path.map_or("flags".to_string(), |p| p.display().to_string());
-        Self::from_table(user, env).with_context(|| what)
+        load_settings(&TrainConfig::for_env(env), path, task.overlay()?)
     }
 
-    fn from_table(user: toml::Table, env: EnvName) -> Result<TrainConfig> {
-        let cfg = layered(&TrainConfig::for_env(env), user)?;
-        cfg.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
-        cfg.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
-        Ok(cfg)
-    }
-
-    /// A run directory's `config.toml` (one without `[task] agent` means the fingertip task).
+    /// A training folder's `config.toml` (one without `[task] agent` means the fingertip task).
     pub fn parse_saved(text: &str) -> Result<TrainConfig> {
-        let mut user = parse_toml(text)?;
-        legacy_task_agent(&mut user);
-        Self::from_table(user, EnvName::Faucet)
+        crate::pipeline::config::parse_saved(&TrainConfig::for_env(EnvName::Faucet), text)
+    }
+}
+
+impl Settings for TrainConfig {
+    fn validate(&self) -> Result<()> {
+        self.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
+        self.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
+        Ok(())
+    }
+
+    fn legacy(saved: &mut toml::Table) {
+        legacy_task_agent(saved);
     }
 }
 

@@ -10,7 +10,7 @@ pub use sections::*;
 pub use toml_layers::*;
 
 use crate::training::PlateauTest;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use gsl_env::faucet::{FaucetSuite, SuiteVersion, TaskConfig};
 use gsl_rl::PpoConfig;
 use serde::{Deserialize, Serialize};
@@ -82,29 +82,16 @@ impl RunConfig {
 
     /// `base` with the keys of a TOML file over it; an unknown key is an error naming it.
     pub fn load_over(base: RunConfig, path: &Path) -> Result<RunConfig> {
-        let user = read_toml(path)?;
-        Self::table_over(base, user).with_context(|| path.display().to_string())
+        load_settings(&base, Some(path), toml::Table::new())
     }
 
     pub fn parse_over(base: RunConfig, text: &str) -> Result<RunConfig> {
-        let user = parse_toml(text)?;
-        Self::table_over(base, user)
+        settings_over(&base, parse_toml(text)?)
     }
 
-    /// A run directory's `config.toml` (see [`legacy_task_agent`]).
+    /// A run directory's `config.toml` (see [`Settings::legacy`]).
     pub fn parse_saved(text: &str) -> Result<RunConfig> {
-        let mut user = parse_toml(text)?;
-        legacy_task_agent(&mut user);
-        legacy_plateau_test(&mut user);
-        legacy_suite_version(&mut user);
-        Self::table_over(RunConfig::default(), user)
-    }
-
-    /// `base` with a parsed user table over it (see [`merge_user`]), validated.
-    pub fn table_over(base: RunConfig, user: toml::Table) -> Result<RunConfig> {
-        let cfg = layered(&base, user)?;
-        cfg.validate()?;
-        Ok(cfg)
+        parse_saved(&RunConfig::default(), text)
     }
 
     /// Every arm of the experiment with the seeds it runs for (`arms` for all, then
@@ -182,6 +169,7 @@ impl RunConfig {
         Ok(())
     }
 
+    /// Every check of a run's settings (also [`Settings::validate`]).
     pub fn validate(&self) -> Result<()> {
         self.ppo.validate().map_err(|e| anyhow::anyhow!("[ppo] {e}"))?;
         self.task.validate().map_err(|e| anyhow::anyhow!("[task] {e}"))?;
@@ -268,6 +256,20 @@ impl RunConfig {
             bail!("[experiment] seeds must be at least 1");
         }
         Ok(())
+    }
+}
+
+impl Settings for RunConfig {
+    fn validate(&self) -> Result<()> {
+        RunConfig::validate(self)
+    }
+
+    /// Before the Panda: the fingertip; before the slope test: the halves test; before suite
+    /// version 2: version 1.
+    fn legacy(saved: &mut toml::Table) {
+        legacy_task_agent(saved);
+        legacy_plateau_test(saved);
+        legacy_suite_version(saved);
     }
 }
 

@@ -1,6 +1,7 @@
 //! Config files as TOML tables laid over defaults: reading (capped), parsing with the line
 //! shown, merging, the legacy keys of old run directories, and the one writer of config text.
-//! `gsl run`'s `RunConfig` and `gsl train`'s settings both go through here.
+//! `gsl run`'s `RunConfig` and `gsl train`'s `TrainConfig` are both [`Settings`], loaded by
+//! the one loader here ([`load_settings`], [`settings_over`], [`parse_saved`]).
 
 use anyhow::{Context, Result};
 use gsl_env::faucet::TaskConfig;
@@ -16,6 +17,42 @@ pub fn read_toml(path: &Path) -> Result<toml::Table> {
     let text = gsl_io::read_text_capped(path, MAX_CONFIG_BYTES)
         .with_context(|| format!("cannot read config {}", path.display()))?;
     parse_toml(&text).with_context(|| path.display().to_string())
+}
+
+/// A config root: what a TOML file, the command line's flags and a run directory's saved
+/// `config.toml` become (`gsl run`'s `RunConfig`, `gsl train`'s `TrainConfig`).
+pub trait Settings: Serialize + serde::de::DeserializeOwned {
+    /// Every check of the values, once the layers are merged: the one place they are checked.
+    fn validate(&self) -> Result<()>;
+    /// Fills in, as they were meant, the keys an older gsl's saved config lacks.
+    fn legacy(saved: &mut toml::Table);
+}
+
+/// `user`'s keys over `base`, validated.
+pub fn settings_over<T: Settings>(base: &T, user: toml::Table) -> Result<T> {
+    let cfg = layered(base, user)?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// A TOML file's keys (if a file is given), then the flags' (`flags`, a table like the file's)
+/// over them, then both over `base`, validated; an error names the file (or "flags").
+pub fn load_settings<T: Settings>(base: &T, path: Option<&Path>, flags: toml::Table) -> Result<T> {
+    let mut user = match path {
+        Some(path) => read_toml(path)?,
+        None => toml::Table::new(),
+    };
+    merge_toml(&mut user, flags);
+    let what = path.map_or("flags".to_string(), |p| p.display().to_string());
+    settings_over(base, user).with_context(|| what)
+}
+
+/// A run or training directory's saved `config.toml` over `base`, with the keys older versions
+/// left out filled in ([`Settings::legacy`]).
+pub fn parse_saved<T: Settings>(base: &T, text: &str) -> Result<T> {
+    let mut user = parse_toml(text)?;
+    T::legacy(&mut user);
+    settings_over(base, user)
 }
 
 /// `user`'s keys over `base` (see [`merge_user`]), read back as a `T`: the one way a config
