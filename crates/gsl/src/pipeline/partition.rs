@@ -27,12 +27,20 @@ impl Run {
         }
     }
 
+    /// The finished partition phase's record, checked against this run's suite and k: the one
+    /// reader of `partition.json` for every stage after it.
+    pub fn saved_partition(&self) -> Result<PartitionRecord> {
+        let (n, k) = (self.suite.len(), self.cfg.partition.k);
+        read_checked(&self.phase_dir(Phase::Partition).join(PARTITION_FILE), |p: &PartitionRecord| {
+            p.check(Some(n), k)
+        })
+    }
+
     pub fn partition(&self, table: &EvalTable) -> Result<PartitionRecord> {
         let name = Phase::Partition;
         let dir = self.phase_dir(name);
         if self.is_done(name) {
-            let (n, k) = (self.suite.len(), self.cfg.partition.k);
-            return read_checked(&dir.join(PARTITION_FILE), |p: &PartitionRecord| p.check(Some(n), k));
+            return self.saved_partition();
         }
         let p = &self.cfg.partition;
         let selected = self.select(table);

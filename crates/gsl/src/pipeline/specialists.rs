@@ -2,9 +2,9 @@
 //! budget-matched control that keeps training the generalist instead.
 
 use super::config;
-use super::layout::{Phase, PARTITION_FILE, RESULT_FILE, SUMMARY_FILE};
+use super::layout::{Phase, RESULT_FILE, SUMMARY_FILE};
 use super::lock;
-use super::records::{read_checked, PartitionRecord, RunSummary, SpecialistRecord};
+use super::records::{PartitionRecord, RunSummary, SpecialistRecord};
 use super::run::Run;
 use super::slurm;
 use crate::fsio::{read_json, write_json};
@@ -52,11 +52,7 @@ impl Run {
         if !self.is_done(Phase::Partition) {
             bail!("{}: the partition phase is not done; specialists come after it", self.dir.display());
         }
-        let (n, k) = (self.suite.len(), self.cfg.partition.k);
-        let part: PartitionRecord =
-            read_checked(&self.phase_dir(Phase::Partition).join(PARTITION_FILE), |p: &PartitionRecord| {
-                p.check(Some(n), k)
-            })?;
+        let part = self.saved_partition()?;
         let group = part.groups.get(index).cloned().with_context(|| {
             format!("specialist {index} does not exist (the partition has {} groups)", part.groups.len())
         })?;

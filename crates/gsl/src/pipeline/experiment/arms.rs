@@ -7,14 +7,14 @@ use crate::features::Encoder;
 use crate::fsio::{read_json, write_atomic, write_json};
 use crate::pipeline::config::{Arm, ArmRun, ExecutorKind, GroupsFrom, RunConfig, Scope};
 use crate::pipeline::layout::DONE_FILE;
-use crate::pipeline::layout::{self, Phase, PARTITION_FILE, RESULT_FILE, TABLE_FILE};
+use crate::pipeline::layout::{self, Phase, RESULT_FILE, TABLE_FILE};
 use crate::pipeline::layout::{
     experiment_arms_dir, experiment_record, experiment_shared_dir, GENERALIST_RECORDS, METRICS_FILE,
     RESULTS_DIR, WALL_SECONDS_FILE,
 };
 use crate::pipeline::progress::Progress;
 use crate::pipeline::records::read_checked;
-use crate::pipeline::{EvalTable, PartitionRecord, Run, SpecialistRecord};
+use crate::pipeline::{EvalTable, Run, SpecialistRecord};
 use anyhow::{bail, Context, Result};
 use gsl_partition::Method;
 use std::path::Path;
@@ -388,7 +388,7 @@ fn arm_record(run: &Run, who: ArmRun, s: u64, wall_s: f64, finetune: bool) -> Re
             ),
         ),
         _ => {
-            let part: PartitionRecord = read_json(&run.phase_dir(Phase::Partition).join(PARTITION_FILE))?;
+            let part = run.saved_partition()?;
             let recs = (0..part.groups.len())
                 .map(|i| read_json(&run.phase_dir(Phase::Specialist(i)).join(RESULT_FILE)))
                 .collect::<Result<Vec<SpecialistRecord>>>()?;
