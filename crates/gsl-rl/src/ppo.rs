@@ -1,6 +1,23 @@
 //! PPO with clipped surrogate, GAE, advantage normalisation, value loss, entropy bonus, Adam,
 //! global gradient-norm clipping and a target-KL early stop, laid out as CleanRL's
 //! `ppo_continuous_action.py`. Defaults are the GSL-PCD paper's appendix.
+//!
+//! The whole algorithm is in this file, in CleanRL's order:
+//!
+//! | CleanRL                                   | here                                        |
+//! |-------------------------------------------|---------------------------------------------|
+//! | `Args`                                    | [`PpoConfig`] (checked by `validate`)       |
+//! | the rollout loop, `agent.get_action_and_value` | [`Ppo::collect`] (obs normalisation, the Gaussian sample, truncation bootstrap) |
+//! | `# bootstrap value if not done` (GAE)     | the end of [`Ppo::collect`]                 |
+//! | `frac = 1.0 - …` (annealing)              | [`Ppo::learning_rate`]                      |
+//! | `for epoch …: for start in …` + `target_kl` break | [`Ppo::update`]                     |
+//! | `pg_loss`, `v_loss`, `entropy_loss`       | [`Ppo::minibatch_gradient`] → `policy_gradient`, `value_gradient` |
+//! | `loss.backward()`                         | the loss's gradient by hand there, then the MLP's backward pass (`gsl_nn::mlp`) |
+//! | `clip_grad_norm_`, `optimizer.step()`     | [`Ppo::apply_gradient`] (`gsl_nn::adam`)    |
+//!
+//! The network (`crate::agent`: mean MLP, state-independent log-std, value MLP) and the
+//! training loop's bookkeeping (metrics, checkpoints, stopping rule: `gsl::training`) are
+//! outside, as CleanRL's `Agent` class and its logging are outside its update.
 
 use crate::agent::Agent;
 use crate::error::{require, Error};
