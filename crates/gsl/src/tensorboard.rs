@@ -16,8 +16,7 @@ use gsl_rl::UpdateStats;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::pipeline::layout::TB_DIR;
-const FILE_PREFIX: &str = "events.out.tfevents.";
+use crate::pipeline::layout::{tb_event_file, TB_DIR, TB_EVENT_PREFIX as FILE_PREFIX};
 
 /// One update's scalars under the names SB3 and CleanRL log them as, in metrics.csv's column
 /// order; the event's step is `steps`. An update without a finished episode (an empty CSV
@@ -120,7 +119,7 @@ impl EventWriter {
         for row in kept {
             bytes.extend(record(&scalars_event(t, row.steps, &scalars(row))));
         }
-        let path = tb.join(format!("{FILE_PREFIX}{:010}.gsl", kept.len()));
+        let path = tb_event_file(&tb, kept.len());
         crate::fsio::write_atomic(&path, &bytes)?;
         for entry in std::fs::read_dir(&tb).with_context(|| format!("cannot read {}", tb.display()))? {
             let p = entry?.path();

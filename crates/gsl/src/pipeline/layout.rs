@@ -57,6 +57,14 @@ pub const FEATURES_NPY: &str = "features.npy";
 pub const METRICS_FILE: &str = "metrics.csv";
 /// TensorBoard event files, in every training folder.
 pub const TB_DIR: &str = "tb";
+/// What every event file's name starts with (TensorBoard reads files named `*tfevents*`).
+pub const TB_EVENT_PREFIX: &str = "events.out.tfevents.";
+
+/// The event file a phase (re)starts in `tb/` after `rows` kept metrics rows: numbered by them,
+/// so a resume's file sorts after the one it replaces.
+pub fn tb_event_file(tb: &Path, rows: usize) -> PathBuf {
+    tb.join(format!("{TB_EVENT_PREFIX}{rows:010}.gsl"))
+}
 
 /// `gsl report`'s page, in the run directory.
 pub const REPORT_FILE: &str = "report.md";
