@@ -39,7 +39,7 @@ pub struct Sidecar {
     /// Free-form description of the task the policy was trained on (env name, variations).
     pub task: serde_json::Value,
     /// CRC-32 (hex) of the tensors' bytes in file order followed by this record's own JSON
-    /// with `checksum` null ([`checkpoint_crc`]): every value a resume reads, the learning rate
+    /// with `checksum` null (`checkpoint_crc`): every value a resume reads, the learning rate
     /// as much as the weights. Required on load (`gsl-ppo-2` files: the tensors only).
     #[serde(default)]
     pub checksum: Option<String>,
