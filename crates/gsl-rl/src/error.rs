@@ -38,7 +38,7 @@ pub enum Error {
     Shape { path: PathBuf, name: String, got: Vec<usize>, expected: Vec<usize> },
     /// A resume whose checkpoint another config or seed made (`key` = the checkpoint's value,
     /// where the run's config has `config`).
-    #[error("{path}: the checkpoint was trained with {key} = {checkpoint}, but this run's config has {key} = {config}; resume with the config that made it, or start afresh in a new directory")]
+    #[error("{path}: the checkpoint was trained with {key} = {checkpoint}, but this run asks for {key} = {config} (its config, or `--seed`); resume with what made it, or start afresh in a new directory")]
     NotMadeBy { path: PathBuf, key: String, checkpoint: String, config: String },
     #[error("{path}: checkpoint is for observations of size {ckpt_obs} and actions of size {ckpt_act}, but the environment has {env_obs} and {env_act}")]
     Dims { path: PathBuf, ckpt_obs: usize, ckpt_act: usize, env_obs: usize, env_act: usize },

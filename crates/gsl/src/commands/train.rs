@@ -204,9 +204,6 @@ fn start(args: &TrainArgs, cfg: &TrainConfig, obs: usize, act: usize, bound: f32
             eprintln!("warning: {e}; resuming from the checkpoint before it");
         }
         ppo.check_dims(&args.out, obs, act)?;
-        if ppo.seed != args.seed {
-            bail!("{} was trained with --seed {}, not {}", args.out.display(), ppo.seed, args.seed);
-        }
         ppo.check_made_by(&args.out, &cfg.ppo, args.seed)?;
         Ok(ppo)
     } else {

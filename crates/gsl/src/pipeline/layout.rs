@@ -77,7 +77,7 @@ pub const GROUPS_FAUCETS_PNG: &str = "groups_faucets.png";
 
 /// The report's episode of group `g` by `phase`'s policy (beside `report.md`).
 pub fn episode_gif(g: usize, phase: Phase) -> String {
-    let who = if phase == Phase::Generalist { "generalist".to_string() } else { "specialist".to_string() };
+    let who = if phase == Phase::Generalist { "generalist" } else { "specialist" };
     format!("group-{g}-{who}.gif")
 }
 

@@ -293,7 +293,7 @@ pub fn run_specialists(run: &SpecialistArray, indices: &[usize]) -> Result<()> {
             continue;
         }
         for &i in &pending {
-            let curve = crate::training::curve(&run.phase_dir(i).join(crate::pipeline::layout::METRICS_FILE));
+            let curve = crate::training::curve(&run.phase_dir(i).join(layout::METRICS_FILE));
             if curve.len() > rows_shown.get(&i).copied().unwrap_or(0) {
                 let &(steps, success_rate, mean_return) = curve.last().expect("non-empty");
                 let stats = gsl_rl::UpdateStats {

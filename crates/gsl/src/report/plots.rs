@@ -115,12 +115,10 @@ fn learning_curves(path: &Path, dir: &Path, view: &RunView) -> Result<bool> {
         .map(|(n, _)| n)
         .filter(|n| n.trains())
         .map(|n| {
-            let pts = curve(
-                &crate::pipeline::layout::phase_dir(dir, *n).join(crate::pipeline::layout::METRICS_FILE),
-            )
-            .into_iter()
-            .filter_map(|(s, sr, _)| Some((s as f64, sr?)))
-            .collect();
+            let pts = curve(&layout::phase_dir(dir, *n).join(layout::METRICS_FILE))
+                .into_iter()
+                .filter_map(|(s, sr, _)| Some((s as f64, sr?)))
+                .collect();
             (n.name(), pts)
         })
         .filter(|(_, p): &(String, Vec<(f64, f64)>)| !p.is_empty())

@@ -25,6 +25,13 @@ pub enum Arm {
 }
 
 impl Arm {
+    /// The arms an `[experiment]` list names, in its order. The names were checked when the
+    /// config loaded (`RunConfig::arms`), so none is dropped here; this is the one place a
+    /// list is read back as arms.
+    pub fn listed(names: &[String]) -> impl Iterator<Item = Arm> + '_ {
+        names.iter().filter_map(|n| n.parse().ok())
+    }
+
     /// Specialists (or the continued generalist's budget in specialists).
     pub fn k(&self) -> usize {
         match *self {

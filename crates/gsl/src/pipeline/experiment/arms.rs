@@ -224,7 +224,7 @@ pub fn run_experiment(
         e.one_seed_arms.len()
     ));
     let max_seeds = arms.iter().map(|(_, n)| *n).max().unwrap_or(1) as u64;
-    let listed = |names: &[String], arm: Arm| names.iter().any(|n| n.parse::<Arm>().ok() == Some(arm));
+    let listed = |names: &[String], arm: Arm| Arm::listed(names).any(|a| a == arm);
     // The arms of every seed, seed by seed, first (the headline comparison complete before the
     // rest), then the first seed's own arms.
     let mut order: Vec<(u64, Arm)> = Vec::new();

@@ -2,7 +2,7 @@
 
 use super::records::*;
 use crate::percent::points as pct;
-use crate::pipeline::config::{ArmRun, RunConfig, Selection};
+use crate::pipeline::config::{Arm, ArmRun, RunConfig, Selection};
 use crate::pipeline::stats::Interval;
 use crate::pipeline::SuccessStats;
 use std::fmt::Write as _;
@@ -187,12 +187,8 @@ pub fn markdown(cfg: &RunConfig, res: &ExperimentResults) -> String {
         );
     }
     // Per faucet: the mean over the seeds that selected it, for the arms of every seed.
-    let headline: Vec<ArmRun> = e
-        .arms
-        .iter()
-        .filter_map(|n| n.parse().ok().map(ArmRun::of))
-        .filter(|a| res.records.iter().any(|r| r.arm == *a))
-        .collect();
+    let headline: Vec<ArmRun> =
+        Arm::listed(&e.arms).map(ArmRun::of).filter(|a| res.records.iter().any(|r| r.arm == *a)).collect();
     let mut ids: Vec<(String, Option<String>)> =
         res.records.iter().flat_map(|r| r.faucets.iter().map(|f| (f.id.clone(), f.family.clone()))).collect();
     ids.sort();

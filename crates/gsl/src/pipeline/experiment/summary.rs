@@ -104,9 +104,8 @@ fn interval(c: &[Cell], stat: Statistic, name: &str) -> Option<Interval> {
 fn arm_order(cfg: &RunConfig, records: &[ArmRecord]) -> Vec<ArmRun> {
     let mut order: Vec<ArmRun> = Vec::new();
     let e = &cfg.experiment;
-    let parsed = |names: &[String]| names.iter().filter_map(|n| n.parse::<Arm>().ok()).collect::<Vec<_>>();
-    let controls = parsed(&e.finetune_control);
-    for a in parsed(&e.arms).into_iter().chain(parsed(&e.one_seed_arms)) {
+    let controls: Vec<Arm> = Arm::listed(&e.finetune_control).collect();
+    for a in Arm::listed(&e.arms).chain(Arm::listed(&e.one_seed_arms)) {
         order.push(ArmRun::of(a));
         if controls.contains(&a) {
             order.push(ArmRun::control_of(a));
@@ -220,7 +219,7 @@ pub fn summarise(
         (format!("fine-tuned: PCD-{k} − {rnd2}"), pcd, rnd2, Stage::Finetuned, None),
         (format!("fine-tuned: PCD-{k} − {continued}"), pcd, continued, Stage::Finetuned, None),
     ]);
-    for a in cfg.experiment.finetune_control.iter().filter_map(|n| n.parse::<Arm>().ok()) {
+    for a in Arm::listed(&cfg.experiment.finetune_control) {
         pairs.push((
             format!("fine-tuned {a}: DAPG − the same steps without demos (λ0 = 0)"),
             ArmRun::of(a),
