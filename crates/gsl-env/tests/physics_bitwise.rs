@@ -1,7 +1,8 @@
-//! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix built on each
-//! link's leading block of dofs) simulates the Panda task bit for bit as upstream does.
+//! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix on each link's
+//! leading block of dofs, its LU factored in place, one solve per dof's unit rows; see
+//! vendor/README.md) simulates the Panda task bit for bit as upstream does.
 //!
-//! The spec is upstream's output: `UPSTREAM_BITS` was recorded by this test with the
+//! The spec is upstream's output: `UPSTREAM_BITS` and `UPSTREAM_LONG_BITS` were recorded by this test with the
 //! `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain rapier3d 0.36.1 from
 //! crates.io), on x86-64 Linux. A different target or libm may change the bits of both builds
 //! alike; re-record it the same way then, never from the patched build.
@@ -35,10 +36,60 @@ fn trajectory_bits(task: TaskConfig) -> u64 {
 
 const UPSTREAM_BITS: u64 = 0x8307_f98b_5ecf_c399;
 
+/// Longer episodes, half of them random actions (every joint driven towards and into its
+/// limits, the fingers slammed open and shut), so the limit rows and the pivoting of the arm's
+/// LU are exercised too: 6 faucets, 150 control steps each.
+fn long_trajectory_bits(task: TaskConfig) -> u64 {
+    let suite = Arc::new(FaucetSuite::builtin(6, 0).unwrap());
+    let mut env = TurnFaucet::new(suite, task);
+    let mut bytes = Vec::new();
+    let mut eat = |x: f32| bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    };
+    for v in 0..6 {
+        let mut expert = Expert::with_style(STYLES[0]);
+        let obs = env.reset(11, v).unwrap();
+        obs.iter().for_each(|&x| eat(x));
+        for _ in 0..150 {
+            let action = if v % 2 == 0 {
+                expert.act(&env)
+            } else {
+                (0..env.action_dim()).map(|_| uniform()).collect()
+            };
+            let step = env.step(&action).unwrap();
+            step.obs.iter().for_each(|&x| eat(x));
+            eat(step.reward);
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+    gsl_seed::fingerprint(&bytes)
+}
+
+const UPSTREAM_LONG_BITS: u64 = 0x2ef4_13ee_1b4a_55ac;
+
 #[test]
 fn panda_trajectories_are_bitwise_upstream_rapiers() {
     let bits = trajectory_bits(TaskConfig::for_agent(AgentKind::Panda));
     assert_eq!(bits, UPSTREAM_BITS, "trajectory bits {bits:#018x} differ from upstream rapier3d 0.36.1's");
+}
+
+#[test]
+fn long_panda_trajectories_are_bitwise_upstream_rapiers() {
+    let bits = long_trajectory_bits(TaskConfig::for_agent(AgentKind::Panda));
+    if std::env::var_os("GSL_RECORD_BITS").is_some() {
+        println!("long trajectory bits: {bits:#018x}");
+    }
+    assert_eq!(
+        bits, UPSTREAM_LONG_BITS,
+        "long trajectory bits {bits:#018x} differ from upstream rapier3d 0.36.1's"
+    );
 }
 
 /// `[task] mass_matrix_per_step` is the one setting of our rapier that changes the dynamics:
