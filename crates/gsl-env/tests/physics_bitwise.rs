@@ -1,6 +1,7 @@
 //! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix on each link's
-//! leading block of dofs, its LU factored in place, one solve per dof's unit rows; see
-//! vendor/README.md) simulates the Panda task bit for bit as upstream does.
+//! leading block of dofs, its LU factored in place, one solve per dof's unit rows, the hulls'
+//! AABBs eight points at a time; see vendor/README.md) simulates the Panda task bit for bit as
+//! upstream does.
 //!
 //! The spec is upstream's output: `UPSTREAM_BITS` and `UPSTREAM_LONG_BITS` were recorded by this test with the
 //! `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain rapier3d 0.36.1 from
@@ -98,4 +99,33 @@ fn long_panda_trajectories_are_bitwise_upstream_rapiers() {
 fn the_per_step_mass_matrix_option_changes_the_trajectory() {
     let task = TaskConfig { mass_matrix_per_step: true, ..TaskConfig::for_agent(AgentKind::Panda) };
     assert_ne!(trajectory_bits(task), UPSTREAM_BITS, "mass_matrix_per_step did not reach rapier");
+}
+
+/// Our rapier's convex-hull AABB (every moving collider's broad-phase box, every step) is
+/// parry's `point_cloud_aabb_ref` bit for bit, on hulls of every size around the block of 8 and
+/// on poses with every sign of rotation and translation.
+#[test]
+fn hull_aabbs_are_parrys_bits() {
+    use rapier3d::math::{Pose, Rotation, Vector};
+    use rapier3d::parry::bounding_volume::details::point_cloud_aabb_ref;
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    };
+    for case in 0..400 {
+        let n = 1 + case % 41;
+        let pts: Vec<Vector> = (0..n).map(|_| Vector::new(uniform(), uniform(), uniform()) * 0.2).collect();
+        let axis = Vector::new(uniform(), uniform(), uniform()).normalize();
+        let rotation = Rotation::from_axis_angle(axis, uniform() * 3.2);
+        let pose = Pose::from_parts(Vector::new(uniform(), uniform(), uniform()), rotation);
+        let (ours, parrys) = (rapier3d::geometry::hull_aabb(&pose, &pts), point_cloud_aabb_ref(&pose, &pts));
+        for (a, b) in [(ours.mins, parrys.mins), (ours.maxs, parrys.maxs)] {
+            for k in 0..3 {
+                assert_eq!(a[k].to_bits(), b[k].to_bits(), "case {case} ({n} points), axis {k}");
+            }
+        }
+    }
 }
