@@ -5,6 +5,7 @@ Usage: learning.py ms2|gsl STEPS SEED OUT.json [ASSETS] [faucet indices, comma-s
   ms2: ManiSkill2 0.5.3's TurnFaucet-v0 on the converted faucets (ASSETS, default ./ms2assets)
   gsl: gsl's Gymnasium env, terminate_on_success = true (ManiSkill2 ends episodes at success)
 EVAL_EPISODES (default 20) evaluation episodes per faucet, in both modes, after training.
+GSL_TASK (gsl only): more `[task]` keys as a JSON object, e.g. '{"mass_matrix_per_step": true}'.
 """
 import json
 import os
@@ -38,8 +39,10 @@ if backend == "ms2":
 elif backend == "gsl":
     import gsl  # noqa: F401  (registers gsl/TurnFaucet-v0)
 
+    extra_task = json.loads(os.environ.get("GSL_TASK", "{}"))
+
     def make(names):
-        return gym.make("gsl/TurnFaucet-v0", variations=names, task={"terminate_on_success": True})
+        return gym.make("gsl/TurnFaucet-v0", variations=names, task={"terminate_on_success": True, **extra_task})
 
     def options(name):
         return {"variation": name}
@@ -96,7 +99,7 @@ for mode in ("deterministic", "stochastic"):
         per[name] = wins / episodes
     evaluation[mode] = {"per_faucet": per, "mean": float(np.mean(list(per.values())))}
 tail = successes[-max(1, len(successes) // 10):]
-record = {"backend": backend, "steps": steps, "seed": seed, "faucets": ids, "train_s": round(train_s, 1),
+record = {"backend": backend, "task": os.environ.get("GSL_TASK") if backend == "gsl" else None, "steps": steps, "seed": seed, "faucets": ids, "train_s": round(train_s, 1),
           "episodes": len(successes), "train_success_last_10pct": float(np.mean(tail)) if tail else None,
           "curve_per_80_episodes": [float(np.mean(successes[j:j + 80])) for j in range(0, len(successes), 80)],
           "eval": evaluation}
