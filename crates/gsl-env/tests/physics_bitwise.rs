@@ -37,6 +37,17 @@ fn trajectory_bits(task: TaskConfig) -> u64 {
 
 const UPSTREAM_BITS: u64 = 0x8307_f98b_5ecf_c399;
 
+/// Uniform draws in [-1, 1) from a xorshift stream: the same numbers on every machine, unlike
+/// a library generator whose algorithm may change between versions.
+fn uniform_stream(mut state: u64) -> impl FnMut() -> f32 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    }
+}
+
 /// Longer episodes, half of them random actions (every joint driven towards and into its
 /// limits, the fingers slammed open and shut), so the limit rows and the pivoting of the arm's
 /// LU are exercised too: 6 faucets, 150 control steps each.
@@ -45,13 +56,7 @@ fn long_trajectory_bits(task: TaskConfig) -> u64 {
     let mut env = TurnFaucet::new(suite, task);
     let mut bytes = Vec::new();
     let mut eat = |x: f32| bytes.extend_from_slice(&x.to_bits().to_le_bytes());
-    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut uniform = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    };
+    let mut uniform = uniform_stream(0x9e37_79b9_7f4a_7c15);
     for v in 0..6 {
         let mut expert = Expert::with_style(STYLES[0]);
         let obs = env.reset(11, v).unwrap();
@@ -108,13 +113,7 @@ fn the_per_step_mass_matrix_option_changes_the_trajectory() {
 fn hull_aabbs_are_parrys_bits() {
     use rapier3d::math::{Pose, Rotation, Vector};
     use rapier3d::parry::bounding_volume::details::point_cloud_aabb_ref;
-    let mut state = 0x2545_f491_4f6c_dd1d_u64;
-    let mut uniform = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    };
+    let mut uniform = uniform_stream(0x2545_f491_4f6c_dd1d);
     for case in 0..400 {
         let n = 1 + case % 41;
         let pts: Vec<Vector> = (0..n).map(|_| Vector::new(uniform(), uniform(), uniform()) * 0.2).collect();
