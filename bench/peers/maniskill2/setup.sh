@@ -17,7 +17,12 @@ fi
 # SAPIEN 2.2.2 needs numpy < 1.24 and pkg_resources (setuptools < 70).
 "$DIR/venv/bin/pip" install -q "mani-skill2==0.5.3" "numpy==1.23.5" "setuptools<70"
 "$DIR/venv/bin/pip" install -q "$ROOT/python"
-if [ "${2:-}" = "--learning" ]; then "$DIR/venv/bin/pip" install -q stable-baselines3 "numpy==1.23.5"; fi
+if [ "${2:-}" = "--learning" ]; then
+    "$DIR/venv/bin/pip" install -q stable-baselines3 "numpy==1.23.5"
+    # torch pulls a setuptools without pkg_resources, which SAPIEN imports: pin it back (torch
+    # needs setuptools only to build C++ extensions, which nothing here does).
+    "$DIR/venv/bin/pip" install -q "setuptools<70"
+fi
 (cd "$ROOT" && cargo build --release -q -p gsl)
 rm -rf "$DIR/export" "$DIR/ms2assets"
 "$ROOT/target/release/gsl" env export --out "$DIR/export"
