@@ -3,10 +3,13 @@
 //! AABBs eight points at a time; see vendor/README.md) simulates the Panda task bit for bit as
 //! upstream does.
 //!
-//! The spec is upstream's output: `UPSTREAM_BITS` and `UPSTREAM_LONG_BITS` were recorded by this test with the
-//! `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain rapier3d 0.36.1 from
-//! crates.io), on x86-64 Linux. A different target or libm may change the bits of both builds
-//! alike; re-record it the same way then, never from the patched build.
+//! The spec is upstream's output: `UPSTREAM_BITS` and `UPSTREAM_LONG_BITS` were recorded by
+//! this test with the `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain
+//! rapier3d 0.36.1 from crates.io; the one line of `faucet/task.rs` that sets our rapier's
+//! `multibody_mass_matrix_per_step` left out too, as plain rapier has no such field), on x86-64
+//! Linux. A different target or libm may change the bits of both builds alike; re-record them
+//! the same way then (`GSL_RECORD_BITS=1 cargo test --release -p gsl-env --test physics_bitwise
+//! -- --nocapture` prints the long set's bits), never from the patched build.
 
 use gsl_env::faucet::expert::{Expert, STYLES};
 use gsl_env::faucet::task::AgentKind;
@@ -113,6 +116,14 @@ fn the_per_step_mass_matrix_option_changes_the_trajectory() {
 fn hull_aabbs_are_parrys_bits() {
     use rapier3d::math::{Pose, Rotation, Vector};
     use rapier3d::parry::bounding_volume::details::point_cloud_aabb_ref;
+    let same_bits = |pose: &Pose, pts: &[Vector], case: &str| {
+        let (ours, parrys) = (rapier3d::geometry::hull_aabb(pose, pts), point_cloud_aabb_ref(pose, pts));
+        for (a, b) in [(ours.mins, parrys.mins), (ours.maxs, parrys.maxs)] {
+            for k in 0..3 {
+                assert_eq!(a[k].to_bits(), b[k].to_bits(), "{case} ({} points), axis {k}", pts.len());
+            }
+        }
+    };
     let mut uniform = uniform_stream(0x2545_f491_4f6c_dd1d);
     for case in 0..400 {
         let n = 1 + case % 41;
@@ -120,11 +131,25 @@ fn hull_aabbs_are_parrys_bits() {
         let axis = Vector::new(uniform(), uniform(), uniform()).normalize();
         let rotation = Rotation::from_axis_angle(axis, uniform() * 3.2);
         let pose = Pose::from_parts(Vector::new(uniform(), uniform(), uniform()), rotation);
-        let (ours, parrys) = (rapier3d::geometry::hull_aabb(&pose, &pts), point_cloud_aabb_ref(&pose, &pts));
-        for (a, b) in [(ours.mins, parrys.mins), (ours.maxs, parrys.maxs)] {
-            for k in 0..3 {
-                assert_eq!(a[k].to_bits(), b[k].to_bits(), "case {case} ({n} points), axis {k}");
-            }
-        }
+        same_bits(&pose, &pts, &format!("case {case}"));
     }
+    // A bound where −0 and +0 tie, which the order the points are met in decides: x = +0 at
+    // point 2 and −0 at point 9, which one by one is met last and in blocks of 8 shares a lane
+    // with nothing after it (parry's bound: −0). The pose is the identity with the signs of
+    // zero that carry a −0 through the transform.
+    let pose = Pose::from_parts(Vector::new(-0.0, 0.0, 0.0), Rotation::from_xyzw(-0.0, 0.0, 0.0, 1.0));
+    let pts: Vec<Vector> = (0..17)
+        .map(|i| {
+            let x = if i == 2 {
+                0.0
+            } else if i == 9 {
+                -0.0
+            } else {
+                0.5
+            };
+            Vector::new(x, 0.01 * (i + 1) as f32, -0.1)
+        })
+        .collect();
+    assert_eq!(point_cloud_aabb_ref(&pose, &pts).mins.x.to_bits(), (-0.0f32).to_bits());
+    same_bits(&pose, &pts, "zeros");
 }

@@ -247,7 +247,6 @@ impl Ppo {
         Ok((ppo, sc))
     }
 
-    /// Errors unless this policy fits an environment of these sizes.
     /// Checks that a loaded checkpoint was made by `cfg` and `seed`, the run's own: a resume
     /// trains on with the run's config, and the checkpoint's copy of it must agree (the first
     /// key that differs is named). Without this a checkpoint from another config would resume
@@ -283,6 +282,7 @@ impl Ppo {
         Err(mismatch(key, a, b))
     }
 
+    /// Errors unless this policy fits an environment of these sizes.
     pub fn check_dims(&self, dir: &Path, obs_dim: usize, act_dim: usize) -> Result<(), Error> {
         let (o, a) = (self.agent.obs_dim(), self.agent.act_dim());
         if (o, a) != (obs_dim, act_dim) {
