@@ -31,7 +31,7 @@ fn main() {
                 let obj = urdf::through_files(&generated).expect("a generated faucet loads");
                 let variation = Variation::new(info.id.clone(), Some(info), obj).expect("plans");
                 let suite = Arc::new(FaucetSuite { variations: vec![variation] });
-                let mut env = TurnFaucet::new(suite, TaskConfig::default());
+                let mut env = TurnFaucet::new(suite, TaskConfig::suite_v2_curation());
                 let wins = plain_successes(&mut env, 0, EPISODES, FAILURES_ALLOWED).expect("episode");
                 eprintln!("index {i} candidate {c}: {wins}/{EPISODES}");
                 tried.push((c, wins));

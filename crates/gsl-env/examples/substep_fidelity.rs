@@ -7,19 +7,41 @@
 //! with each candidate `SUBSTEPSxSOLVERxPGS`, e.g. `25x1x25` (500 Hz, one solver iteration of
 //! 25 PGS sweeps: the shape of ManiSkill2's PhysX setting, 25 position iterations per 500 Hz
 //! step) or `25x8x1` (is the default itself converged?); a `/step` suffix builds the arm's
-//! mass matrix once per physics step (`25x4x1/step`). The reference runs once. Each faucet's
-//! row goes to stderr as it finishes, the table and summary to stdout.
+//! mass matrix once per physics step (`25x4x1/step`, the Panda's default since 2026-12-22). The
+//! reference runs once: `25x4x1`, rapier's own schedule, the default every committed table here
+//! was measured against (name `25x4x1/step` as a candidate to compare with today's default).
+//! Each faucet's row goes to stderr as it finishes, the table and summary to stdout.
+//!
+//! `-- --plain-v2 <episodes> <candidate>...` asks suite version 2's curation question instead
+//! (`docs/suite-v2.md`, rule 2): the plain expert (`STYLES[0]`, no rehearsal) on version 2's
+//! 60 faucets, on the curation's episode seeds (`gsl env rollout`'s), every episode run.
 
-use gsl_env::faucet::expert::Expert;
-use gsl_env::faucet::{FaucetSuite, TaskConfig, TurnFaucet};
+use gsl_env::faucet::expert::{Expert, STYLES};
+use gsl_env::faucet::{FaucetSuite, SuiteVersion, TaskConfig, TurnFaucet};
 use gsl_env::Env;
 use rayon::prelude::*;
 use std::sync::Arc;
 
-fn trajectory(suite: &Arc<FaucetSuite>, task: &TaskConfig, v: usize, seed: u64) -> (bool, Vec<f32>) {
+/// Which question: the rehearsing expert on version 1 (seeds 0, 1, …), or version 2's curation.
+#[derive(Clone, Copy)]
+enum Mode {
+    Rehearsing,
+    PlainV2,
+}
+
+fn trajectory(
+    suite: &Arc<FaucetSuite>,
+    task: &TaskConfig,
+    v: usize,
+    episode: u64,
+    mode: Mode,
+) -> (bool, Vec<f32>) {
     let mut env = TurnFaucet::new(suite.clone(), task.clone());
+    let (seed, mut expert) = match mode {
+        Mode::Rehearsing => (episode, Expert::default()),
+        Mode::PlainV2 => (gsl_seed::rollout_episode(0, episode), Expert::with_style(STYLES[0])),
+    };
     env.reset(seed, v).expect("reset");
-    let mut expert = Expert::default();
     let mut angles = Vec::new();
     for _ in 0..200 {
         let s = env.step(&expert.act(&env)).expect("step");
@@ -61,8 +83,14 @@ fn label(t: &TaskConfig) -> String {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let reference = TaskConfig::default();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mode = if args.first().map(String::as_str) == Some("--plain-v2") {
+        args.remove(0);
+        Mode::PlainV2
+    } else {
+        Mode::Rehearsing
+    };
+    let reference = TaskConfig { mass_matrix_per_step: false, ..TaskConfig::default() };
     let parsed = args.first().map(|s| s.parse::<u64>()).transpose();
     let (episodes, candidates) = match (parsed, args.len()) {
         (Ok(Some(e)), n) if n >= 2 && e > 0 => {
@@ -77,11 +105,16 @@ fn main() {
             }
         }
         _ => {
-            eprintln!("usage: substep_fidelity <episodes> <SUBSTEPSxSOLVERxPGS>...   e.g. 3 25x1x25 25x8x1");
+            eprintln!(
+                "usage: substep_fidelity [--plain-v2] <episodes> <SUBSTEPSxSOLVERxPGS[/step]>...   e.g. 3 25x1x25 25x8x1"
+            );
             std::process::exit(2);
         }
     };
-    let suite = Arc::new(FaucetSuite::builtin(60, 0).expect("suite"));
+    let suite = Arc::new(match mode {
+        Mode::Rehearsing => FaucetSuite::builtin(60, 0).expect("suite"),
+        Mode::PlainV2 => FaucetSuite::procedural(SuiteVersion::V2, 60, 0).expect("suite"),
+    });
     let configs: Vec<TaskConfig> = std::iter::once(reference.clone()).chain(candidates).collect();
     let start = std::time::Instant::now();
     // rows[v][c] = (success rate, largest |angle - reference angle| over the episodes).
@@ -90,7 +123,7 @@ fn main() {
         .map(|v| {
             let runs: Vec<Vec<(bool, Vec<f32>)>> = configs
                 .iter()
-                .map(|t| (0..episodes).map(|e| trajectory(&suite, t, v, e)).collect())
+                .map(|t| (0..episodes).map(|e| trajectory(&suite, t, v, e, mode)).collect())
                 .collect();
             let row: Vec<(f64, f32)> = runs
                 .iter()

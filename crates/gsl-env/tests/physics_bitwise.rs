@@ -1,7 +1,8 @@
 //! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix on each link's
 //! leading block of dofs, its LU factored in place, one solve per dof's unit rows, the hulls'
 //! AABBs eight points at a time; see vendor/README.md) simulates the Panda task bit for bit as
-//! upstream does.
+//! upstream does, with rapier's mass matrix at every solver iteration
+//! (`mass_matrix_per_step = false`; the Panda's default is once per step, its own bits below).
 //!
 //! The spec is upstream's output: `UPSTREAM_BITS` and `UPSTREAM_LONG_BITS` were recorded by
 //! this test with the `[patch.crates-io]` line of the workspace `Cargo.toml` removed (plain
@@ -83,15 +84,20 @@ fn long_trajectory_bits(task: TaskConfig) -> u64 {
 
 const UPSTREAM_LONG_BITS: u64 = 0x2ef4_13ee_1b4a_55ac;
 
+/// The Panda task with rapier's own mass-matrix schedule: what upstream simulates.
+fn rapiers_schedule() -> TaskConfig {
+    TaskConfig { mass_matrix_per_step: false, ..TaskConfig::for_agent(AgentKind::Panda) }
+}
+
 #[test]
 fn panda_trajectories_are_bitwise_upstream_rapiers() {
-    let bits = trajectory_bits(TaskConfig::for_agent(AgentKind::Panda));
+    let bits = trajectory_bits(rapiers_schedule());
     assert_eq!(bits, UPSTREAM_BITS, "trajectory bits {bits:#018x} differ from upstream rapier3d 0.36.1's");
 }
 
 #[test]
 fn long_panda_trajectories_are_bitwise_upstream_rapiers() {
-    let bits = long_trajectory_bits(TaskConfig::for_agent(AgentKind::Panda));
+    let bits = long_trajectory_bits(rapiers_schedule());
     if std::env::var_os("GSL_RECORD_BITS").is_some() {
         println!("long trajectory bits: {bits:#018x}");
     }
@@ -101,12 +107,24 @@ fn long_panda_trajectories_are_bitwise_upstream_rapiers() {
     );
 }
 
-/// `[task] mass_matrix_per_step` is the one setting of our rapier that changes the dynamics:
-/// it must reach the solver (the bits move) and leave the default alone (the test above).
+/// The Panda's default physics, the mass matrix once per step (`[task] mass_matrix_per_step`,
+/// the one setting of our rapier that changes the dynamics). No outside spec exists for it:
+/// these bits were recorded from the build that made it the default (`GSL_RECORD_BITS=1`), so
+/// that a later patch cannot change the default's trajectories, and with them every record
+/// made on it, without this test saying so.
+const PER_STEP_LONG_BITS: u64 = 0x6e96_9f84_d467_80ae;
+
 #[test]
-fn the_per_step_mass_matrix_option_changes_the_trajectory() {
-    let task = TaskConfig { mass_matrix_per_step: true, ..TaskConfig::for_agent(AgentKind::Panda) };
-    assert_ne!(trajectory_bits(task), UPSTREAM_BITS, "mass_matrix_per_step did not reach rapier");
+fn the_panda_default_builds_the_mass_matrix_once_per_step() {
+    let default = TaskConfig::for_agent(AgentKind::Panda);
+    assert!(default.mass_matrix_per_step);
+    // The option reaches the solver: the bits move off upstream's.
+    assert_ne!(trajectory_bits(default.clone()), UPSTREAM_BITS, "mass_matrix_per_step did not reach rapier");
+    let bits = long_trajectory_bits(default);
+    if std::env::var_os("GSL_RECORD_BITS").is_some() {
+        println!("per-step long trajectory bits: {bits:#018x}");
+    }
+    assert_eq!(bits, PER_STEP_LONG_BITS, "the default's long trajectory bits {bits:#018x} changed");
 }
 
 /// Our rapier's convex-hull AABB (every moving collider's broad-phase box, every step) is

@@ -53,7 +53,8 @@ fn version_2_exists_only_where_it_was_curated() {
 }
 
 /// Rule 2 re-checked: each index's candidate passes the plain expert (≥ 9 of 10) and every
-/// earlier one fails. About 10 minutes on two cores:
+/// earlier one fails, on the task the curation ran on (`TaskConfig::suite_v2_curation`;
+/// docs/suite-v2.md says what today's default does to it). About 10 minutes on two cores:
 /// `cargo test -p gsl-env --release --test suite_v2 -- --ignored`.
 #[test]
 #[ignore]
@@ -65,7 +66,7 @@ fn every_faucet_is_the_first_candidate_the_plain_expert_turns() {
             let obj = urdf::through_files(&generated).unwrap();
             let suite =
                 Arc::new(FaucetSuite { variations: vec![Variation::new(info.id, None, obj).unwrap()] });
-            let mut env = TurnFaucet::new(suite, TaskConfig::default());
+            let mut env = TurnFaucet::new(suite, TaskConfig::suite_v2_curation());
             let wins = plain_successes(&mut env, 0, 10, 1).unwrap();
             assert_eq!(wins >= 9, c == V2_CANDIDATES[i], "index {i} candidate {c}: {wins}/10");
         }

@@ -87,11 +87,12 @@ pub struct TaskConfig {
     /// impulses without rebuilding the mass matrix: the cheaper way to spend solver effort.
     pub pgs_iterations: usize,
     /// Build the arm's mass matrix once per physics step instead of at each solver iteration
-    /// (our rapier's `multibody_mass_matrix_per_step`; false, rapier's behaviour, unless a
-    /// config says otherwise). rapier already builds the joint and contact rows once per step;
-    /// this makes the later iterations' free motion use that step's matrix too. Left out of a
-    /// written config when false, so configs written before it hash as they did.
-    #[serde(skip_serializing_if = "is_false")]
+    /// (our rapier's `multibody_mass_matrix_per_step`). rapier already builds the joint and
+    /// contact rows once per step; this makes the later iterations' free motion use that step's
+    /// matrix too, about 1.5 times faster (docs/benchmarks.md, its fidelity gate). True for the
+    /// Panda; false, rapier's behaviour, for the fingertip, whose records it would change. A
+    /// saved config without it was written before it existed and means false (the gsl crate's
+    /// `legacy_mass_matrix_per_step`).
     pub mass_matrix_per_step: bool,
     pub reward: RewardMode,
     /// Fingertip only: largest displacement of the effector's target per step, metres.
@@ -160,7 +161,7 @@ impl TaskConfig {
             terminate_on_success: false,
         };
         match agent {
-            AgentKind::Panda => common,
+            AgentKind::Panda => TaskConfig { mass_matrix_per_step: true, ..common },
             AgentKind::Fingertip => TaskConfig {
                 obs: ObsMode::Privileged,
                 controller: Controller::PdEeDeltaPos,
@@ -169,6 +170,14 @@ impl TaskConfig {
                 ..common
             },
         }
+    }
+
+    /// The task suite version 2 was curated on (`docs/suite-v2.md`, rule 2's "default Panda
+    /// task"): the Panda's defaults with rapier's mass matrix at every solver iteration, the
+    /// default then. The curation's example and its re-check both run it, so the record in
+    /// `curated.rs` stays reproducible whatever the default becomes.
+    pub fn suite_v2_curation() -> TaskConfig {
+        TaskConfig { mass_matrix_per_step: false, ..TaskConfig::for_agent(AgentKind::Panda) }
     }
 
     /// The agent, observation and controller fit together, and the numbers make sense.
@@ -381,8 +390,4 @@ pub fn switch_range(lower: f32, upper: f32, fraction: f32) -> (f32, f32) {
         let init = if lower.is_finite() { lower } else { 0.0 };
         (init, init + std::f32::consts::FRAC_PI_2)
     }
-}
-
-fn is_false(b: &bool) -> bool {
-    !*b
 }

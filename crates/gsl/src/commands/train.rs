@@ -3,7 +3,7 @@
 
 use super::env::SuiteArgs;
 use crate::fsio::write_atomic;
-use crate::pipeline::config::{legacy_task_agent, load_settings, Settings};
+use crate::pipeline::config::{legacy_mass_matrix_per_step, legacy_task_agent, load_settings, Settings};
 use crate::pipeline::layout::{self, CONFIG_FILE};
 use crate::training::{evaluate, train_loop, LoopExtras};
 use anyhow::{bail, Context, Result};
@@ -63,6 +63,7 @@ impl Settings for TrainConfig {
 
     fn legacy(saved: &mut toml::Table) {
         legacy_task_agent(saved);
+        legacy_mass_matrix_per_step(saved);
     }
 }
 

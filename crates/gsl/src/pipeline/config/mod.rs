@@ -265,11 +265,12 @@ impl Settings for RunConfig {
     }
 
     /// Before the Panda: the fingertip; before the slope test: the halves test; before suite
-    /// version 2: version 1.
+    /// version 2: version 1; without the key: rapier's mass matrix at every solver iteration.
     fn legacy(saved: &mut toml::Table) {
         legacy_task_agent(saved);
         legacy_plateau_test(saved);
         legacy_suite_version(saved);
+        legacy_mass_matrix_per_step(saved);
     }
 }
 
@@ -331,6 +332,35 @@ mod tests {
         assert_eq!(c.generalist.plateau_test, PlateauTest::Slope);
         let e = RunConfig::parse_over(paper, "[generalist]\nplateau_window = 2\n").unwrap_err();
         assert!(format!("{e:#}").contains("plateau_window"), "{e:#}");
+    }
+
+    #[test]
+    fn the_panda_builds_its_mass_matrix_once_per_step_and_old_run_configs_at_every_iteration() {
+        let paper = RunConfig::preset(Preset::Paper);
+        assert!(paper.task.mass_matrix_per_step);
+        // Written, so a run made with it resumes with it.
+        assert!(paper.to_toml().contains("mass_matrix_per_step = true"));
+        assert_eq!(RunConfig::parse_saved(&paper.to_toml()).unwrap(), paper);
+        // A run directory's config.toml from before (no key): rapier's schedule it ran with.
+        let old: String = paper
+            .to_toml()
+            .lines()
+            .filter(|l| !l.starts_with("mass_matrix_per_step ="))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let saved = RunConfig::parse_saved(&old).unwrap();
+        assert!(!saved.task.mass_matrix_per_step);
+        assert_eq!(RunConfig { task: paper.task.clone(), ..saved.clone() }, paper);
+        // Written again, it says so.
+        assert_eq!(RunConfig::parse_saved(&saved.to_toml()).unwrap(), saved);
+        // A user's config without the key takes the agent's default; the fingertip keeps rapier's.
+        let c = RunConfig::parse_over(paper.clone(), "[task]\nmax_steps = 100\n").unwrap();
+        assert!(c.task.mass_matrix_per_step);
+        let quick = RunConfig::preset(Preset::Quick);
+        assert!(!quick.task.mass_matrix_per_step && quick.to_toml().contains("mass_matrix_per_step = false"));
+        assert_eq!(RunConfig::parse_saved(&quick.to_toml()).unwrap(), quick);
+        let c = RunConfig::parse_over(paper, "[task]\nagent = \"fingertip\"\n").unwrap();
+        assert!(!c.task.mass_matrix_per_step);
     }
 
     #[test]

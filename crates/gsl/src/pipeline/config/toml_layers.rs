@@ -131,6 +131,14 @@ pub fn legacy_suite_version(saved: &mut toml::Table) {
     }
 }
 
+/// A run or training directory's saved config whose `[task]` has no `mass_matrix_per_step` was
+/// made before the key existed and ran with rapier's mass matrix at every solver iteration.
+pub fn legacy_mass_matrix_per_step(saved: &mut toml::Table) {
+    if let Some(toml::Value::Table(task)) = saved.get_mut("task") {
+        task.entry("mass_matrix_per_step").or_insert(toml::Value::Boolean(false));
+    }
+}
+
 /// Puts `user`'s keys over `base`, table by table (what every gsl config file does to its defaults).
 pub fn merge_toml(base: &mut toml::Table, user: toml::Table) {
     for (k, v) in user {
