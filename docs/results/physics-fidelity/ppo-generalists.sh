@@ -23,7 +23,8 @@ case $rate in
 esac
 out=runs/physics-${substeps}x${solver}x${pgs}${suffix}
 mkdir -p "$out"
-{ cat examples/experiment-panda-20.toml
+# The example's own [task] (the physics of its records) gives way to this run's.
+{ awk '/^\[/ { skip = ($0 == "[task]") } !skip' examples/experiment-panda-20.toml
   printf '\n[task]\nsubsteps = %s\nsolver_iterations = %s\npgs_iterations = %s\nmass_matrix_per_step = %s\n' \
     "$substeps" "$solver" "$pgs" "$per_step"; } > "$out/config.toml.$$"
 # Two invocations sharing the folder write the same text; each renames its own copy into place.
