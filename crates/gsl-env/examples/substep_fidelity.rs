@@ -15,6 +15,7 @@
 //! `-- --plain-v2 <episodes> <candidate>...` asks suite version 2's curation question instead
 //! (`docs/suite-v2.md`, rule 2): the plain expert (`STYLES[0]`, no rehearsal) on version 2's
 //! 60 faucets, on the curation's episode seeds (`gsl env rollout`'s), every episode run.
+//! `--faucets N` (after it, if both) runs the first N faucets only.
 
 use gsl_env::faucet::expert::{Expert, STYLES};
 use gsl_env::faucet::{FaucetSuite, SuiteVersion, TaskConfig, TurnFaucet};
@@ -90,6 +91,17 @@ fn main() {
     } else {
         Mode::Rehearsing
     };
+    let mut faucets = 60;
+    if args.first().map(String::as_str) == Some("--faucets") {
+        match args.get(1).map(|n| n.parse::<usize>()) {
+            Some(Ok(n)) if (1..=60).contains(&n) => faucets = n,
+            _ => {
+                eprintln!("substep_fidelity: --faucets takes a count from 1 to 60");
+                std::process::exit(2);
+            }
+        }
+        args.drain(..2);
+    }
     let reference = TaskConfig { mass_matrix_per_step: false, ..TaskConfig::default() };
     let parsed = args.first().map(|s| s.parse::<u64>()).transpose();
     let (episodes, candidates) = match (parsed, args.len()) {
@@ -106,7 +118,7 @@ fn main() {
         }
         _ => {
             eprintln!(
-                "usage: substep_fidelity [--plain-v2] <episodes> <SUBSTEPSxSOLVERxPGS[/step]>...   e.g. 3 25x1x25 25x8x1"
+                "usage: substep_fidelity [--plain-v2] [--faucets N] <episodes> <SUBSTEPSxSOLVERxPGS[/step]>...   e.g. 3 25x1x25 25x8x1"
             );
             std::process::exit(2);
         }
@@ -118,7 +130,7 @@ fn main() {
     let configs: Vec<TaskConfig> = std::iter::once(reference.clone()).chain(candidates).collect();
     let start = std::time::Instant::now();
     // rows[v][c] = (success rate, largest |angle - reference angle| over the episodes).
-    let rows: Vec<Vec<(f64, f32)>> = (0..suite.len())
+    let rows: Vec<Vec<(f64, f32)>> = (0..faucets)
         .into_par_iter()
         .map(|v| {
             let runs: Vec<Vec<(bool, Vec<f32>)>> = configs
