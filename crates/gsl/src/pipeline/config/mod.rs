@@ -279,6 +279,11 @@ mod tests {
     use super::*;
     use gsl_partition::Method;
 
+    /// A config's text without `key`'s line: what a gsl from before the key wrote.
+    fn without_key(text: &str, key: &str) -> String {
+        text.lines().filter(|l| !l.starts_with(&format!("{key} ="))).collect::<Vec<_>>().join("\n")
+    }
+
     #[test]
     fn presets_round_trip_through_toml() {
         for p in [Preset::Quick, Preset::Paper] {
@@ -303,7 +308,7 @@ mod tests {
         // A run directory's config.toml written before the Panda task (no agent key): fingertip.
         let mut old = RunConfig::preset(Preset::Quick).to_toml();
         for key in ["agent", "obs", "controller", "object_yaw", "qpos_noise", "arm_colliders"] {
-            old = old.lines().filter(|l| !l.starts_with(&format!("{key} ="))).collect::<Vec<_>>().join("\n");
+            old = without_key(&old, key);
         }
         let saved = RunConfig::parse_saved(&old).unwrap();
         assert_eq!(saved, RunConfig::preset(Preset::Quick));
@@ -320,12 +325,7 @@ mod tests {
         let paper = RunConfig::preset(Preset::Paper);
         assert_eq!(paper.generalist.plateau_test, PlateauTest::Slope);
         // A run directory's config.toml from before the slope test: the halves test it ran with.
-        let old: String = paper
-            .to_toml()
-            .lines()
-            .filter(|l| !l.starts_with("plateau_test ="))
-            .collect::<Vec<_>>()
-            .join("\n");
+        let old = without_key(&paper.to_toml(), "plateau_test");
         assert_eq!(RunConfig::parse_saved(&old).unwrap().generalist.plateau_test, PlateauTest::Halves);
         // A user's config without the key takes the preset's.
         let c = RunConfig::parse_over(paper.clone(), "[generalist]\nplateau_window = 10\n").unwrap();
@@ -342,12 +342,7 @@ mod tests {
         assert!(paper.to_toml().contains("mass_matrix_per_step = true"));
         assert_eq!(RunConfig::parse_saved(&paper.to_toml()).unwrap(), paper);
         // A run directory's config.toml from before (no key): rapier's schedule it ran with.
-        let old: String = paper
-            .to_toml()
-            .lines()
-            .filter(|l| !l.starts_with("mass_matrix_per_step ="))
-            .collect::<Vec<_>>()
-            .join("\n");
+        let old = without_key(&paper.to_toml(), "mass_matrix_per_step");
         let saved = RunConfig::parse_saved(&old).unwrap();
         assert!(!saved.task.mass_matrix_per_step);
         assert_eq!(RunConfig { task: paper.task.clone(), ..saved.clone() }, paper);
