@@ -382,7 +382,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             if json {
                 outln!("{}", serde_json::to_string_pretty(&rows)?)?;
             } else {
-                outln!("agent {}, controller {}", cfg.agent.name(), cfg.controller.name())?;
+                // The physics settings a figure was measured with, so that it can be compared.
+                outln!(
+                    "agent {}, controller {}, {} Hz physics, {} solver iterations of {} PGS sweep(s), mass matrix {}",
+                    cfg.agent.name(),
+                    cfg.controller.name(),
+                    cfg.control_hz * cfg.substeps as f32,
+                    cfg.solver_iterations,
+                    cfg.pgs_iterations,
+                    if cfg.mass_matrix_per_step { "once per step" } else { "at every iteration" }
+                )?;
                 outln!(
                     "{:<24} {:>5} {:>8} {:>9} {:>12} {:>9}",
                     "config",
