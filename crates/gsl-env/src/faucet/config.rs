@@ -175,7 +175,8 @@ impl TaskConfig {
     /// The task suite version 2 was curated on (`docs/suite-v2.md`, rule 2's "default Panda
     /// task"): the Panda's defaults with rapier's mass matrix at every solver iteration, the
     /// default then. The curation's example and its re-check both run it, so the record in
-    /// `curated.rs` stays reproducible whatever the default becomes.
+    /// `curated.rs` stays reproducible across that change; a later change to another of the
+    /// Panda's defaults must be pinned here too.
     pub fn suite_v2_curation() -> TaskConfig {
         TaskConfig { mass_matrix_per_step: false, ..TaskConfig::for_agent(AgentKind::Panda) }
     }
@@ -292,6 +293,11 @@ impl TaskConfig {
         Ok(cfg)
     }
 
+    /// Physics steps per second, as the commands report it.
+    pub fn physics_hz(&self) -> f32 {
+        self.control_hz * self.substeps as f32
+    }
+
     /// The observation and action spaces and the rates (`gsl env spec --json`).
     pub fn spec(&self) -> serde_json::Value {
         let obs = self.obs_names();
@@ -307,7 +313,7 @@ impl TaskConfig {
             "action_low": -1.0,
             "action_high": 1.0,
             "control_hz": self.control_hz,
-            "physics_hz": self.control_hz * self.substeps as f32,
+            "physics_hz": self.physics_hz(),
             "substeps": self.substeps,
             "max_episode_steps": self.max_steps,
         })

@@ -387,7 +387,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     "agent {}, controller {}, {} Hz physics, {} solver iterations of {} PGS sweep(s), mass matrix {}",
                     cfg.agent.name(),
                     cfg.controller.name(),
-                    cfg.control_hz * cfg.substeps as f32,
+                    cfg.physics_hz(),
                     cfg.solver_iterations,
                     cfg.pgs_iterations,
                     if cfg.mass_matrix_per_step { "once per step" } else { "at every iteration" }

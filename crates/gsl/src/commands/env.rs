@@ -508,7 +508,7 @@ fn print_spec(task: &TaskConfig, json: bool) -> Result<()> {
         outln!(
             "control {} Hz, physics {} Hz ({} substeps), {} steps per episode",
             task.control_hz,
-            task.control_hz * task.substeps as f32,
+            task.physics_hz(),
             task.substeps,
             task.max_steps
         )?;
