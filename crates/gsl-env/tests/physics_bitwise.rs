@@ -1,6 +1,7 @@
 //! Our rapier3d (vendor/rapier3d: upstream 0.36.1 with the arm's mass matrix on each link's
 //! leading block of dofs, its LU factored in place, one solve per dof's unit rows, the hulls'
-//! AABBs eight points at a time; see vendor/README.md) simulates the Panda task bit for bit as
+//! AABBs eight points at a time, hulls far from the ground not walked for a contact; see
+//! vendor/README.md) simulates the Panda task bit for bit as
 //! upstream does, with rapier's mass matrix at every solver iteration
 //! (`mass_matrix_per_step = false`; the Panda's default is once per step, its own bits below).
 //!
@@ -170,4 +171,92 @@ fn hull_aabbs_are_parrys_bits() {
         .collect();
     assert_eq!(point_cloud_aabb_ref(&pose, &pts).mins.x.to_bits(), (-0.0f32).to_bits());
     same_bits(&pose, &pts, "zeros");
+}
+
+/// Our rapier skips parry's half-space contact for a hull too far from the ground to touch it
+/// (`halfspace_gap`, every arm link's ground pair at almost every step), leaving the manifold
+/// parry leaves. Hulls dropped and spun onto the ground from just above it move bit for bit as
+/// under parry's own code at every step (the reference world's dispatcher is a chain of two
+/// default ones, which our rapier never skips), and their pairs hold the same manifolds: the same
+/// number of points, the same normals. The drops cover both sides: steps the skip could take and
+/// steps in contact, with the ground second in some pairs and first in others.
+#[test]
+fn hulls_near_the_ground_move_with_parrys_bits() {
+    use rapier3d::parry::query::{DefaultQueryDispatcher, QueryDispatcher};
+    use rapier3d::prelude::*;
+    let mut uniform = uniform_stream(0x9e37_79b9_7f4a_7c15);
+    let (mut apart_steps, mut touching_steps) = (0, 0);
+    for case in 0..16 {
+        let pts: Vec<Vector> =
+            (0..10 + 3 * case).map(|_| Vector::new(uniform(), uniform(), uniform() * 0.5) * 0.06).collect();
+        let hull = SharedShape::convex_hull(&pts).expect("a hull of random points");
+        let axis = Vector::new(uniform(), uniform(), uniform()).normalize();
+        let rotation = Rotation::from_axis_angle(axis, uniform() * 3.2);
+        let start = Pose::from_parts(Vector::new(uniform(), uniform(), 0.3 + 0.25 * uniform()), rotation);
+        let (spin, rise) = (Vector::new(uniform(), uniform(), uniform()) * 4.0, uniform());
+        let ground_first = case % 2 == 0;
+        let world = |reference: bool| {
+            let mut w = PhysicsWorld::new();
+            w.gravity = Vector::new(0.0, 0.0, -9.81);
+            w.integration_parameters.dt = 0.002;
+            if reference {
+                w.narrow_phase =
+                    NarrowPhase::with_query_dispatcher(DefaultQueryDispatcher.chain(DefaultQueryDispatcher));
+            }
+            let ground = |w: &mut PhysicsWorld| {
+                let g = w.insert_body(RigidBodyBuilder::fixed());
+                w.insert_collider(ColliderBuilder::new(SharedShape::halfspace(Vector::Z)), Some(g));
+            };
+            if ground_first {
+                ground(&mut w);
+            }
+            let b = w.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .pose(start)
+                    .angvel(spin)
+                    .linvel(Vector::Z * rise)
+                    .can_sleep(false),
+            );
+            w.insert_collider(ColliderBuilder::new(hull.clone()).density(500.0), Some(b));
+            if !ground_first {
+                ground(&mut w);
+            }
+            (w, b)
+        };
+        let ((mut ours, b), (mut parrys, _)) = (world(false), world(true));
+        for step in 0..400 {
+            ours.step();
+            parrys.step();
+            let (p, q) = (ours.bodies[b].position(), parrys.bodies[b].position());
+            let bits = |p: &Pose| {
+                let (t, r) = (p.translation, p.rotation);
+                [t.x, t.y, t.z, r.x, r.y, r.z, r.w].map(f32::to_bits)
+            };
+            assert_eq!(bits(p), bits(q), "case {case}, step {step}: the hull's pose");
+            let manifolds = |w: &PhysicsWorld| {
+                let pair = w.narrow_phase.contact_pairs().next().expect("the hull's pair with the ground");
+                pair.manifolds()
+                    .iter()
+                    .map(|m| {
+                        (
+                            m.points.len(),
+                            m.local_n1.to_array().map(f32::to_bits),
+                            m.local_n2.to_array().map(f32::to_bits),
+                        )
+                    })
+                    .collect::<Vec<_>>()
+            };
+            let (m, n) = (manifolds(&ours), manifolds(&parrys));
+            assert_eq!(m, n, "case {case}, step {step}: the pair's manifolds");
+            if m.iter().any(|m| m.0 > 0) {
+                touching_steps += 1;
+            } else {
+                apart_steps += 1;
+            }
+        }
+    }
+    assert!(
+        apart_steps > 1000 && touching_steps > 1000,
+        "{apart_steps} steps apart, {touching_steps} touching"
+    );
 }
